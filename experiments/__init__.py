@@ -1,0 +1,1 @@
+"""Scenario and campaign configs, the runner and the result store."""

@@ -1,0 +1,166 @@
+"""Exosystem, quasi-halo reference and the FBI solution (paper eqs. 6-7, Pi).
+
+The reference is a deviation from L2: the absolute reference position is
+``(L2, 0, 0) + nu(t)`` (NOTES.md, Constants).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+from scipy.linalg import expm
+
+from ._constants import Preset
+from ._er3bp import f2_expr
+from ._libration import eta_at, lagrange_points
+
+__all__ = ["l2_of", "eta_of", "Exosystem", "exosystem", "Reference", "fbi_feedforward",
+           "x_amplitude_factor"]
+
+
+def l2_of(preset: Preset) -> float:
+    """x of L2 used by the preset: its own value or the root for its mu."""
+    return preset.L2 if preset.L2 is not None else lagrange_points(preset.mu).L2
+
+
+def eta_of(preset: Preset) -> float:
+    """eta of eq. (5) used by the preset: its own value or computed from mu and L2."""
+    return preset.eta if preset.eta is not None else eta_at(preset.mu, l2_of(preset))
+
+
+def x_amplitude_factor(eta: float, Omega: float) -> float:
+    """(1 - eta + Omega^2)/(2 Omega): the x amplitude of eq. (6) per unit k."""
+    return (1 - eta + Omega**2) / (2 * Omega)
+
+
+@dataclass(frozen=True, eq=False)
+class Exosystem:
+    """omega_dot = S omega, xi = T_xi omega, nu = T_nu omega (paper eq. 7).
+
+    Attributes
+    ----------
+    S : (4, 4) ndarray
+        blkdiag(S1, Omega S1), S1 = [[0, -1], [1, 0]].
+    T_nu : (3, 4) ndarray
+        [0_{3x2}, [[-k a, 0], [0, k], [k cos phi, k sin phi]]], a = (1-eta+Omega^2)/(2 Omega).
+    T_xi : (4, 4) ndarray
+        e [[2, 0], [0, 0], [0, -2], [-mu(1-mu), 0]] padded with 0_{4x2}: xi to first order in e.
+    Pi : (6, 4) ndarray
+        [T_nu; T_nu S] (FBI solution, eq. Pi).
+    omega0 : (4,) ndarray
+        (cos phi_e, sin phi_e, cos phi, sin phi) (paper: phi_e = phi).
+    q_star : (6,) ndarray
+        (L2, 0, 0, 0, 0, 0).
+    """
+
+    S: np.ndarray
+    T_nu: np.ndarray
+    T_xi: np.ndarray
+    Pi: np.ndarray
+    omega0: np.ndarray
+    q_star: np.ndarray
+    Omega: float
+    phi: float
+    ecc_phase: float
+
+    def omega(self, t):
+        """omega(t) = exp(S t) omega0 in closed form; t scalar or (n,) -> (4,) or (n, 4)."""
+        t = np.asarray(t, dtype=float)
+        pe, phi = self.ecc_phase, self.phi
+        return np.stack([np.cos(t + pe), np.sin(t + pe),
+                         np.cos(self.Omega * t + phi), np.sin(self.Omega * t + phi)], axis=-1)
+
+    def transition(self, dt: float) -> np.ndarray:
+        """exp(S dt)."""
+        return expm(self.S * dt)
+
+    def pi(self, omega) -> np.ndarray:
+        """pi(omega) = q* + Pi omega; omega (4,) or (n, 4)."""
+        return self.q_star + np.asarray(omega) @ self.Pi.T
+
+
+def exosystem(preset: Preset) -> Exosystem:
+    """The exosystem matrices of a preset (eta and L2 resolved with :func:`eta_of`)."""
+    eta = eta_of(preset)
+    k, phi, Om, e, mu = preset.k, preset.phi, preset.Omega, preset.eccentricity, preset.mu
+    S1 = np.array([[0.0, -1.0], [1.0, 0.0]])
+    S = np.zeros((4, 4))
+    S[:2, :2] = S1
+    S[2:, 2:] = Om * S1
+    a = x_amplitude_factor(eta, Om)
+    T_nu = np.zeros((3, 4))
+    T_nu[0, 2] = -k * a
+    T_nu[1, 3] = k
+    T_nu[2, 2] = k * np.cos(phi)
+    T_nu[2, 3] = k * np.sin(phi)
+    T_xi = np.zeros((4, 4))
+    T_xi[0, 0] = 2 * e
+    T_xi[2, 1] = -2 * e
+    T_xi[3, 0] = -mu * (1 - mu) * e
+    Pi = np.vstack([T_nu, T_nu @ S])
+    # The first block carries the eccentricity phase, the second the reference
+    # phase; the paper uses one phi for both (0 in every simulation).
+    pe = preset.ecc_phase
+    omega0 = np.array([np.cos(pe), np.sin(pe), np.cos(phi), np.sin(phi)])
+    q_star = np.array([l2_of(preset), 0, 0, 0, 0, 0], dtype=float)
+    return Exosystem(S, T_nu, T_xi, Pi, omega0, q_star, Om, phi, pe)
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """The quasi-halo reference of eq. (6) and its derivatives, absolute positions.
+
+    ``position(t) = (L2, 0, 0) + T_nu omega(t)``, ``velocity = T_nu S omega``,
+    ``acceleration = T_nu S^2 omega``.
+    """
+
+    exo: Exosystem
+
+    def position(self, t) -> np.ndarray:
+        return self.exo.q_star[:3] + self.exo.omega(t) @ self.exo.T_nu.T
+
+    def velocity(self, t) -> np.ndarray:
+        return self.exo.omega(t) @ (self.exo.T_nu @ self.exo.S).T
+
+    def acceleration(self, t) -> np.ndarray:
+        return self.exo.omega(t) @ (self.exo.T_nu @ self.exo.S @ self.exo.S).T
+
+    def state(self, t) -> np.ndarray:
+        """pi(omega(t)) = (position, velocity)."""
+        return self.exo.pi(self.exo.omega(t))
+
+
+def fbi_feedforward(preset: Preset, *, linearised: bool = False):
+    """SymPy c(omega) of the FBI solution (NOTES.md item 3).
+
+    ``c(omega) = T_nu S^2 omega - f_2(pi(omega), T_xi omega)`` (fully actuated), or with
+    ``linearised=True`` the first-order form in xi used in [Paolo]:
+    ``T_nu S^2 omega - f_2(pi, 0) - P(pi) T_xi omega``, ``P = df/dxi at xi = 0``.
+
+    Returns
+    -------
+    omega : tuple of Symbol
+        omega_1..omega_4.
+    c : Matrix (3, 1)
+        The feedforward as an expression in omega.
+    """
+    exo = exosystem(preset)
+    mu = sp.Float(preset.mu, 17)
+    w = sp.symbols("omega_1:5", real=True)
+    W = sp.Matrix(w)
+    Pi = sp.Matrix(exo.Pi.tolist())
+    S = sp.Matrix(exo.S.tolist())
+    T_nu = sp.Matrix(exo.T_nu.tolist())
+    T_xi = sp.Matrix(exo.T_xi.tolist())
+    pi = sp.Matrix(exo.q_star.tolist()) + Pi * W
+    p, v = pi[:3, :], pi[3:, :]
+    acc = T_nu * S * S * W
+    if not linearised:
+        return w, acc - f2_expr(p, v, T_xi * W, mu)
+    xs = sp.symbols("xi_1:5", real=True)
+    f2 = f2_expr(p, v, sp.Matrix(xs), mu)
+    zero = dict.fromkeys(xs, 0)
+    P = f2.jacobian(sp.Matrix(xs)).subs(zero)
+    return w, acc - f2.subs(zero) - P * (T_xi * W)

@@ -1,0 +1,1 @@
+"""polyopt.codegen (see ../shared/DESIGN.md)."""

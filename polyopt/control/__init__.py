@@ -1,0 +1,1 @@
+"""polyopt.control (see ../shared/DESIGN.md)."""

@@ -1,0 +1,1 @@
+"""polyopt.mpc (see ../shared/DESIGN.md)."""

@@ -1,0 +1,1 @@
+"""polyopt.sim (see ../shared/DESIGN.md)."""

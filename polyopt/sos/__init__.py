@@ -1,0 +1,1 @@
+"""polyopt.sos (see ../shared/DESIGN.md)."""

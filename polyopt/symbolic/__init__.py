@@ -1,0 +1,1 @@
+"""polyopt.symbolic (see ../shared/DESIGN.md)."""
