@@ -1,0 +1,60 @@
+"""All exceptions of polyopt in one place (after cvxpy's ``error.py``).
+
+Each subclasses the matching builtin, so ``except ValueError`` keeps working.
+Messages name the argument, what was expected and what arrived.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "PolyoptError",
+    "SettingsError",
+    "UnknownSettingError",
+    "SolverError",
+    "IntegrationError",
+    "CacheError",
+]
+
+
+class PolyoptError(Exception):
+    """Base class of every polyopt exception."""
+
+
+class SettingsError(PolyoptError, ValueError):
+    """A setting has a wrong value (named in the message with expected and received)."""
+
+
+class UnknownSettingError(PolyoptError, TypeError):
+    """A setting or keyword that does not exist."""
+
+
+class SolverError(PolyoptError, RuntimeError):
+    """A solver failed; keeps the solver's own status and message.
+
+    Parameters
+    ----------
+    message : str
+        What failed.
+    status : str, optional
+        The solver's own status string.
+    solver_message : str, optional
+        The solver's own message.
+    """
+
+    def __init__(self, message: str, status: str | None = None, solver_message: str | None = None):
+        full = message
+        if status is not None:
+            full += f" (solver status: {status})"
+        if solver_message:
+            full += f": {solver_message}"
+        super().__init__(full)
+        self.status = status
+        self.solver_message = solver_message
+
+
+class IntegrationError(SolverError):
+    """The ODE integrator failed (keeps scipy's message)."""
+
+
+class CacheError(PolyoptError, OSError):
+    """A cache entry could not be read or written."""
