@@ -5,6 +5,9 @@ nothing from :mod:`polyopt`.
 """
 
 from ._constants import (
+    EARTH_MOON_DISTANCE_KM as EARTH_MOON_DISTANCE_KM,
+    EARTH_RADIUS_KM as EARTH_RADIUS_KM,
+    MOON_RADIUS_KM as MOON_RADIUS_KM,
     PRESET_NAMES as PRESET_NAMES,
     Constant as Constant,
     Preset as Preset,
@@ -23,6 +26,7 @@ from ._exosystem import (
     Reference as Reference,
     eta_of as eta_of,
     exosystem as exosystem,
+    exosystem_matrices_symbolic as exosystem_matrices_symbolic,
     fbi_feedforward as fbi_feedforward,
     l2_of as l2_of,
     x_amplitude_factor as x_amplitude_factor,

@@ -17,7 +17,7 @@ from ._er3bp import f2_expr
 from ._libration import eta_at, lagrange_points
 
 __all__ = ["l2_of", "eta_of", "Exosystem", "exosystem", "Reference", "fbi_feedforward",
-           "x_amplitude_factor"]
+           "x_amplitude_factor", "exosystem_matrices_symbolic"]
 
 
 def l2_of(preset: Preset) -> float:
@@ -132,12 +132,39 @@ class Reference:
         return self.exo.pi(self.exo.omega(t))
 
 
-def fbi_feedforward(preset: Preset, *, linearised: bool = False):
+def exosystem_matrices_symbolic():
+    """S, T_nu, T_xi, Pi, q* of eq. (7) with the constants kept as symbols.
+
+    Returns
+    -------
+    params : dict
+        Symbols ``mu, k, eta, Omega, e, phi, L2``.
+    S, T_nu, T_xi, Pi, q_star : Matrix
+    """
+    mu, k, eta, Om, e, phi, L2 = sp.symbols("mu k eta Omega e phi L_2", real=True)
+    S1 = sp.Matrix([[0, -1], [1, 0]])
+    S = sp.diag(S1, Om * S1)
+    a = (1 - eta + Om**2) / (2 * Om)
+    T_nu = sp.Matrix([[0, 0, -k * a, 0], [0, 0, 0, k], [0, 0, k * sp.cos(phi), k * sp.sin(phi)]])
+    T_xi = e * sp.Matrix([[2, 0, 0, 0], [0, 0, 0, 0], [0, -2, 0, 0], [-mu * (1 - mu), 0, 0, 0]])
+    Pi = sp.Matrix.vstack(T_nu, T_nu * S)
+    q_star = sp.Matrix([L2, 0, 0, 0, 0, 0])
+    params = {"mu": mu, "k": k, "eta": eta, "Omega": Om, "e": e, "phi": phi, "L2": L2}
+    return params, S, T_nu, T_xi, Pi, q_star
+
+
+def fbi_feedforward(preset: Preset | None, *, linearised: bool = False):
     """SymPy c(omega) of the FBI solution (NOTES.md item 3).
 
     ``c(omega) = T_nu S^2 omega - f_2(pi(omega), T_xi omega)`` (fully actuated), or with
     ``linearised=True`` the first-order form in xi used in [Paolo]:
     ``T_nu S^2 omega - f_2(pi, 0) - P(pi) T_xi omega``, ``P = df/dxi at xi = 0``.
+
+    Parameters
+    ----------
+    preset : Preset or None
+        The constants; ``None`` keeps them as symbols (see
+        :func:`exosystem_matrices_symbolic`) for inspection and exact checks.
 
     Returns
     -------
@@ -146,15 +173,19 @@ def fbi_feedforward(preset: Preset, *, linearised: bool = False):
     c : Matrix (3, 1)
         The feedforward as an expression in omega.
     """
-    exo = exosystem(preset)
-    mu = sp.Float(preset.mu, 17)
+    params, S, T_nu, T_xi, Pi, q_star = exosystem_matrices_symbolic()
+    if preset is not None:
+        num = {params["mu"]: preset.mu, params["k"]: preset.k, params["eta"]: eta_of(preset),
+               params["Omega"]: preset.Omega, params["e"]: preset.eccentricity,
+               params["phi"]: preset.phi, params["L2"]: l2_of(preset)}
+        num = {s: sp.Float(v, 17) for s, v in num.items()}
+        S, T_nu, T_xi, Pi, q_star = (M.xreplace(num) for M in (S, T_nu, T_xi, Pi, q_star))
+        mu = num[params["mu"]]
+    else:
+        mu = params["mu"]
     w = sp.symbols("omega_1:5", real=True)
     W = sp.Matrix(w)
-    Pi = sp.Matrix(exo.Pi.tolist())
-    S = sp.Matrix(exo.S.tolist())
-    T_nu = sp.Matrix(exo.T_nu.tolist())
-    T_xi = sp.Matrix(exo.T_xi.tolist())
-    pi = sp.Matrix(exo.q_star.tolist()) + Pi * W
+    pi = q_star + Pi * W
     p, v = pi[:3, :], pi[3:, :]
     acc = T_nu * S * S * W
     if not linearised:

@@ -1,1 +1,20 @@
-"""polyopt.control (see ../shared/DESIGN.md)."""
+"""Sampled-data controllers behind one protocol (``../shared/DESIGN.md``, control)."""
+
+from ._context import ControlContext as ControlContext
+from ._fl import FeedbackLinearisation as FeedbackLinearisation, FLSettings as FLSettings
+from ._gains import (
+    AUTHORS_POLES as AUTHORS_POLES,
+    GainSettings as GainSettings,
+    gain as gain,
+    lqr as lqr,
+    place as place,
+)
+from ._protocol import ControlPlan as ControlPlan, Controller as Controller, single_piece as single_piece
+from ._registry import (
+    CONTROLLERS as CONTROLLERS,
+    build_controller as build_controller,
+    controller_names as controller_names,
+    settings_class as settings_class,
+    settings_from_mapping as settings_from_mapping,
+)
+from ._regulation import Regulation as Regulation, RegulationSettings as RegulationSettings

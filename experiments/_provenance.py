@@ -1,0 +1,54 @@
+"""Provenance of a result: package versions, the commit, the machine."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import platform
+import subprocess
+from pathlib import Path
+
+__all__ = ["provenance", "package_versions", "git_commit", "machine"]
+
+_PACKAGES = ("polyopt", "numpy", "scipy", "sympy", "cvxpy", "clarabel", "scs", "daqp", "matplotlib")
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def git_commit() -> dict[str, str | bool]:
+    """HEAD of the repository holding this package, and whether the tree is dirty."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
+                              text=True, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return {"commit": "unknown", "dirty": False}
+    if head.returncode != 0:
+        return {"commit": "unknown", "dirty": False}
+    return {"commit": head.stdout.strip(), "dirty": bool(dirty.stdout.strip())}
+
+
+def machine() -> dict[str, str | int]:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count() or 0, "platform": platform.platform()}
+
+
+def provenance() -> dict:
+    return {"versions": package_versions(), "git": git_commit(), "machine": machine()}

@@ -1,0 +1,66 @@
+"""Key performance indicators of a run (paper Sec. V; NOTES.md item 7).
+
+Paper-literal and standard conventions side by side.  With e(t) = p(t) - p_ref(t)
+at the measurement instants, pieces j of duration dt_j and applied control u_j,
+and u(k delta_bar) the applied control sampled at t = k delta_bar (k = 0..m-1):
+
+- ``final_error``    = ||e(T)||
+- ``e_rms_paper``    = sqrt(||e(T)|| / 3)                      (as printed)
+- ``e_rms``          = ||e(T)|| / sqrt(3)                      (per-axis RMS at T)
+- ``e_rms_time``     = sqrt( mean_k ||e_k||^2 / 3 )            (per-axis RMS over the run)
+- ``ee_paper``       = delta_bar sqrt( sum_k ||u(k delta_bar)||^2 )   (delta_bar in time units)
+- ``ee_paper_hours`` = delta_bar_h sqrt( sum_k ||u(k delta_bar)||^2 ) (delta_bar in the
+  preset's hours, e.g. 0.65)
+- ``ee_l2``          = sqrt( int ||u||^2 dt ) = sqrt( sum_j dt_j ||u_j||^2 )
+- ``delta_v_mps``    = int ||u|| dt * (velocity unit in m/s)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._loop import SimResult
+
+__all__ = ["kpis", "sampled_controls", "KPI_NAMES"]
+
+KPI_NAMES = ("final_error", "e_rms_paper", "e_rms", "e_rms_time", "ee_paper",
+             "ee_paper_hours", "ee_l2", "delta_v_mps", "max_u")
+
+
+def sampled_controls(result: SimResult, delta_bar: float) -> np.ndarray:
+    """The applied control at t = t0 + k delta_bar for every whole period k, (m, n_u).
+
+    The instant k delta_bar falls in the piece that starts at or before it.
+    """
+    if result.piece_t.size == 0:
+        return np.zeros((0, result.piece_u.shape[1]))
+    t0 = result.t[0]
+    t_end = result.piece_t[-1] + result.piece_dt[-1]
+    m = int(math.floor((t_end - t0) / delta_bar + 1e-9))
+    ts = t0 + delta_bar * np.arange(m)
+    idx = np.searchsorted(result.piece_t, ts + 1e-12 * max(1.0, delta_bar), side="right") - 1
+    return result.piece_u[np.clip(idx, 0, None)]
+
+
+def kpis(result: SimResult, *, delta_bar: float, hours_per_time_unit: float,
+         velocity_unit_mps: float) -> dict[str, float]:
+    """The KPIs of a run (see the module docstring for every formula)."""
+    e = result.error
+    e_norm = np.linalg.norm(e, axis=1)
+    final = float(e_norm[-1])
+    uk = sampled_controls(result, delta_bar)
+    s2 = float(np.sum(uk**2))
+    un = np.linalg.norm(result.piece_u, axis=1) if result.piece_u.size else np.zeros(0)
+    return {
+        "final_error": final,
+        "e_rms_paper": math.sqrt(final / 3.0),
+        "e_rms": final / math.sqrt(3.0),
+        "e_rms_time": float(math.sqrt(np.mean(e_norm**2) / 3.0)),
+        "ee_paper": delta_bar * math.sqrt(s2),
+        "ee_paper_hours": delta_bar * hours_per_time_unit * math.sqrt(s2),
+        "ee_l2": float(math.sqrt(np.sum(result.piece_dt * un**2))),
+        "delta_v_mps": float(np.sum(result.piece_dt * un) * velocity_unit_mps),
+        "max_u": float(np.max(np.abs(result.piece_u))) if result.piece_u.size else 0.0,
+    }

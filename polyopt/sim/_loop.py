@@ -1,0 +1,241 @@
+"""The sampled-data closed loop (``../shared/DESIGN.md``, data flow steps 4-5)."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from polyopt.errors import IntegrationError, SettingsError
+
+from ._plant import Plant
+from polyopt.control import ControlPlan, Controller
+
+__all__ = ["LoopSettings", "SimResult", "simulate", "STATUSES"]
+
+#: run statuses: "ok" (ran to T), "diverged" (a divergence criterion fired),
+#: "failed" (integrator failure, non-finite state, or a controller exception)
+STATUSES = ("ok", "diverged", "failed")
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """Closed-loop settings.
+
+    Parameters
+    ----------
+    u_max : float
+        Saturation |u_i| <= u_max applied to every piece; ``inf`` for none.
+    max_error : float
+        The run is "diverged" when the tracking error ||p - p_ref|| at a
+        measurement instant exceeds this (non-dimensional length).
+    period_tol : float
+        Allowed mismatch between a plan's total duration and the controller period.
+    """
+
+    u_max: float = math.inf
+    max_error: float = 0.5
+    period_tol: float = 1e-9
+
+    def __post_init__(self) -> None:
+        for name in ("u_max", "max_error"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or math.isnan(v) or v <= 0:
+                raise SettingsError(f"`{name}` must be a number > 0 (inf for none), got {v!r}.")
+
+
+@dataclass(frozen=True, eq=False)
+class SimResult:
+    """Everything recorded in one closed-loop run.
+
+    Attributes
+    ----------
+    status, reason, message : str
+        ``status`` in :data:`STATUSES`; ``reason`` a short code ("completed",
+        "tracking_error", "impact_moon", "impact_earth", "integrator",
+        "non_finite", "controller"); ``message`` says what happened.
+    t : (N+1,) ndarray
+        Measurement instants.
+    q : (N+1, n) ndarray
+        Measured states.
+    ref : (N+1, n) ndarray
+        Reference states at the measurement instants.
+    piece_t, piece_dt : (M,) ndarray
+        Start and duration of every applied piece.
+    piece_u_cmd, piece_u : (M, m) ndarray
+        Commanded and applied (saturated) controls.
+    piece_q_end : (M, n) ndarray
+        State at the end of each piece.
+    piece_step : (M,) ndarray of int
+        Measurement index each piece belongs to.
+    infos : tuple of dict
+        Controller info of each step.
+    wall_s : float
+        Wall time of the run.
+    nfev : int
+        Right-hand-side evaluations of the plant.
+    """
+
+    status: str
+    reason: str
+    message: str
+    t: np.ndarray
+    q: np.ndarray
+    ref: np.ndarray
+    piece_t: np.ndarray
+    piece_dt: np.ndarray
+    piece_u_cmd: np.ndarray
+    piece_u: np.ndarray
+    piece_q_end: np.ndarray
+    piece_step: np.ndarray
+    infos: tuple
+    wall_s: float
+    nfev: int
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def steps(self) -> int:
+        """Completed measurement periods."""
+        return len(self.t) - 1
+
+    @property
+    def error(self) -> np.ndarray:
+        """Position tracking error p - p_ref at the measurement instants, (N+1, 3)."""
+        return self.q[:, :3] - self.ref[:, :3]
+
+
+class _Recorder:
+    def __init__(self) -> None:
+        self.t, self.q, self.ref, self.infos = [], [], [], []
+        self.pt, self.pdt, self.pcmd, self.pu, self.pq, self.pk = [], [], [], [], [], []
+
+    def piece(self, k, t, dt, ucmd, u, q1) -> None:
+        self.pk.append(k)
+        self.pt.append(t)
+        self.pdt.append(dt)
+        self.pcmd.append(ucmd)
+        self.pu.append(u)
+        self.pq.append(q1)
+
+    def result(self, status, reason, message, wall, nfev, n, m) -> SimResult:
+        def arr(x, shape):
+            return np.array(x, dtype=float).reshape(shape)
+
+        return SimResult(
+            status, reason, message, arr(self.t, (-1,)), arr(self.q, (-1, n)),
+            arr(self.ref, (-1, n)), arr(self.pt, (-1,)), arr(self.pdt, (-1,)),
+            arr(self.pcmd, (-1, m)), arr(self.pu, (-1, m)), arr(self.pq, (-1, n)),
+            np.array(self.pk, dtype=int), tuple(self.infos), wall, nfev,
+        )
+
+
+def _check_plan(plan, period: float, tol: float, m: int) -> None:
+    if not isinstance(plan, ControlPlan):
+        raise TypeError(f"the controller must return a ControlPlan, got {type(plan).__name__}.")
+    if abs(plan.duration - period) > tol * max(1.0, period):
+        raise ValueError(
+            f"the control plan covers {plan.duration!r}, expected the controller period {period!r}."
+        )
+    for d, u in plan.pieces:
+        if u.shape != (m,):
+            raise ValueError(f"a plan piece has u of shape {u.shape}, expected ({m},).")
+
+
+def simulate(plant: Plant, controller: Controller, q0, T: float, reference: Callable,
+             settings: LoopSettings | None = None, *, t0: float = 0.0, n_u: int = 3,
+             progress: Callable[[int, int], Any] | None = None) -> SimResult:
+    """Run the sampled-data closed loop from ``(t0, q0)`` for ``T`` time units.
+
+    Parameters
+    ----------
+    plant : Plant
+    controller : Controller
+    q0 : (n,) array
+    T : float
+        Simulated time; the run has ``round(T / controller.period)`` whole periods
+        (for example 54 periods of 0.1846 for T = 10).
+    reference : callable
+        ``reference(t) -> (n,)`` reference state (position first), for records
+        and the tracking-error criterion.
+    settings : LoopSettings
+    progress : callable, optional
+        Called as ``progress(k, N)`` after each period.
+
+    Returns
+    -------
+    SimResult
+        Never raises for a run that goes wrong: integrator failures, impacts,
+        divergence and controller exceptions end the run with a status.
+    """
+    s = settings or LoopSettings()
+    period = float(controller.period)
+    N = int(round(T / period))
+    if N < 1:
+        raise SettingsError(
+            f"`horizon` T={T!r} must cover at least one controller period {period!r}."
+        )
+    q = np.array(q0, dtype=float)
+    n = q.size
+    rec = _Recorder()
+    t_start = time.perf_counter()
+    controller.reset(t0, q.copy())
+    rec.t.append(t0)
+    rec.q.append(q.copy())
+    rec.ref.append(np.asarray(reference(t0), dtype=float))
+    nfev0 = plant.nfev
+    status, reason, message = "ok", "completed", f"ran {N} periods to t = {t0 + N * period:.6g}"
+    for k in range(N):
+        t = t0 + k * period
+        try:
+            plan = controller(t, q.copy())
+            _check_plan(plan, period, s.period_tol, n_u)
+        except Exception as exc:  # a controller bug must not kill a campaign
+            status, reason = "failed", "controller"
+            message = f"controller raised at t = {t:.6g}: {type(exc).__name__}: {exc}"
+            break
+        rec.infos.append(dict(plan.info))
+        tp = t
+        stop = None
+        for d, ucmd in plan.pieces:
+            u = np.clip(ucmd, -s.u_max, s.u_max) if math.isfinite(s.u_max) else ucmd
+            try:
+                q1, impact = plant.propagate(tp, q, u, d)
+            except IntegrationError as exc:
+                stop = ("failed", "integrator", str(exc))
+                break
+            rec.piece(k, tp, d, ucmd, u, q1)
+            q = np.asarray(q1, dtype=float)
+            if impact is not None:
+                stop = ("diverged", f"impact_{impact.body}",
+                        f"impact with the {impact.body} at t = {impact.t:.6g}")
+                break
+            if not np.all(np.isfinite(q)):
+                stop = ("failed", "non_finite", f"non-finite state at t = {tp + d:.6g}")
+                break
+            tp += d
+        if stop is not None:
+            status, reason, message = stop
+            break
+        t_next = t0 + (k + 1) * period
+        r = np.asarray(reference(t_next), dtype=float)
+        rec.t.append(t_next)
+        rec.q.append(q.copy())
+        rec.ref.append(r)
+        err = float(np.linalg.norm(q[:3] - r[:3]))
+        if progress is not None:
+            progress(k + 1, N)
+        if err > s.max_error:
+            status, reason = "diverged", "tracking_error"
+            message = (f"tracking error {err:.4g} > max_error {s.max_error:.4g} "
+                       f"at t = {t_next:.6g}")
+            break
+    wall = time.perf_counter() - t_start
+    return rec.result(status, reason, message, wall, plant.nfev - nfev0, n, n_u)

@@ -1,0 +1,133 @@
+"""The plant: the true continuous-time dynamics, integrated piece by piece (ZOH)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from polyopt.errors import IntegrationError, SettingsError
+
+__all__ = ["PlantSettings", "Plant", "Body", "Impact"]
+
+_METHODS = ("DOP853", "RK45", "Radau", "LSODA")
+
+
+@dataclass(frozen=True)
+class PlantSettings:
+    """Integrator settings of the plant.
+
+    Parameters
+    ----------
+    method : str
+        A scipy ``solve_ivp`` method; DOP853 by default (explicit, order 8).
+    rtol, atol : float
+        Tolerances; ``rtol`` must be 1e-10 or tighter unless ``allow_loose`` is set.
+    allow_loose : bool
+        Permit ``rtol`` above 1e-10 (for quick studies only).
+    """
+
+    method: str = "DOP853"
+    rtol: float = 1e-10
+    atol: float = 1e-12
+    allow_loose: bool = False
+
+    def __post_init__(self) -> None:
+        if self.method not in _METHODS:
+            raise SettingsError(f"`sim.method` must be one of {list(_METHODS)}, got {self.method!r}.")
+        for name in ("rtol", "atol"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (0 < v < 1):
+                raise SettingsError(f"`sim.{name}` must be a number in (0, 1), got {v!r}.")
+        if self.rtol > 1e-10 and not self.allow_loose:
+            raise SettingsError(
+                f"`sim.rtol` must be 1e-10 or tighter, got {self.rtol!r} "
+                "(set `sim.allow_loose = true` for a quick study)."
+            )
+
+
+@dataclass(frozen=True)
+class Body:
+    """A primary to avoid: centre ``(x, 0, 0)`` in the rotating frame and radius."""
+
+    name: str
+    x: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class Impact:
+    """An impact found during a piece."""
+
+    body: str
+    t: float
+    q: np.ndarray
+
+
+class Plant:
+    """``q_dot = rhs(t, q, u)`` integrated over pieces of constant ``u``.
+
+    Parameters
+    ----------
+    rhs : callable
+        ``rhs(t, q, u) -> q_dot`` (arrays of length n, m).
+    settings : PlantSettings
+    bodies : sequence of Body
+        Impacts with these spheres end the piece (terminal events).
+    """
+
+    def __init__(self, rhs: Callable, settings: PlantSettings | None = None,
+                 bodies: Sequence[Body] = ()):
+        self.rhs = rhs
+        self.settings = settings or PlantSettings()
+        self.bodies = tuple(bodies)
+        self.nfev = 0
+
+    def _events(self):
+        events = []
+        for b in self.bodies:
+            def ev(t, q, b=b):
+                return math.sqrt((q[0] - b.x) ** 2 + q[1] ** 2 + q[2] ** 2) - b.radius
+            ev.terminal = True
+            ev.direction = -1
+            events.append(ev)
+        return events
+
+    def propagate(self, t0: float, q0: np.ndarray, u: np.ndarray,
+                  duration: float) -> tuple[np.ndarray, Impact | None]:
+        """State after ``duration`` under the constant control ``u``.
+
+        Returns
+        -------
+        q1 : ndarray
+            The state at ``t0 + duration`` (or at the impact).
+        impact : Impact or None
+
+        Raises
+        ------
+        IntegrationError
+            If scipy reports a failure (its message is kept).
+        """
+        s = self.settings
+        u = np.asarray(u, dtype=float)
+        rhs = self.rhs
+
+        def f(t, q):
+            return rhs(t, q, u)
+
+        sol = solve_ivp(f, (t0, t0 + duration), np.asarray(q0, dtype=float), method=s.method,
+                        rtol=s.rtol, atol=s.atol, events=self._events() or None)
+        self.nfev += sol.nfev
+        if sol.status == -1:
+            raise IntegrationError(
+                f"the plant integration failed on [{t0:.6g}, {t0 + duration:.6g}]",
+                status=str(sol.status), solver_message=sol.message,
+            )
+        if sol.status == 1:  # a terminal event: an impact
+            for b, te, ye in zip(self.bodies, sol.t_events, sol.y_events):
+                if len(te):
+                    return ye[0], Impact(b.name, float(te[0]), ye[0])
+        return sol.y[:, -1], None
