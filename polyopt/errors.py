@@ -58,3 +58,7 @@ class IntegrationError(SolverError):
 
 class CacheError(PolyoptError, OSError):
     """A cache entry could not be read or written."""
+
+
+class PolynomialInputError(PolyoptError, ValueError):
+    """An expression or constraint is not a polynomial in the declared variables."""

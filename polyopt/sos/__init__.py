@@ -1,1 +1,32 @@
-"""polyopt.sos (see ../shared/DESIGN.md)."""
+"""polyopt.sos: SOS / moment polynomial optimisation on Clarabel and SCS.
+
+Public API (see ``../shared/DESIGN.md``, layer ``sos``)::
+
+    minimize(objective, variables, constraints=(), order=None, sparsity=None, solver="clarabel")
+    parametric(objective, variables, ..., parameters=None) -> ParametricProblem
+    Polynomial, from_sympy, to_sympy, Constraint, box_constraints
+    Settings, Sparsity, SOSResult, Certificate, Status
+"""
+
+from ._api import ParametricProblem as ParametricProblem
+from ._api import minimize as minimize
+from ._api import parametric as parametric
+from ._newton import newton_basis as newton_basis
+from ._poly import Polynomial as Polynomial
+from ._problem import Constraint as Constraint
+from ._problem import box_constraints as box_constraints
+from ._result import Certificate as Certificate
+from ._result import SOSResult as SOSResult
+from ._settings import Settings as Settings
+from ._settings import Sparsity as Sparsity
+from ._solvers import Status as Status
+from ._sparsity import chordal_cliques as chordal_cliques
+from ._sparsity import has_running_intersection as has_running_intersection
+from ._sympy import from_sympy as from_sympy
+from ._sympy import to_sympy as to_sympy
+
+__all__ = [
+    "Certificate", "Constraint", "ParametricProblem", "Polynomial", "SOSResult", "Settings",
+    "Sparsity", "Status", "box_constraints", "chordal_cliques", "from_sympy",
+    "has_running_intersection", "minimize", "newton_basis", "parametric", "to_sympy",
+]

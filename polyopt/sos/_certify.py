@@ -1,0 +1,156 @@
+"""Safe lower bounds from inexact duals and variable boxes read from constraints.
+
+Notes
+-----
+The dual of the moment problem gives Gram matrices ``Z_k`` with
+``f - lambda = sum_k <Z_k, g_k m_k m_k^T> + sum_j t_j h_j`` only up to the
+solver's tolerance. Replace each ``Z_k`` by its PSD part ``Z_k^+`` (negative
+eigenvalues set to zero) and compute the residual polynomial
+``r = f - sum_k <Z_k^+, g_k m_k m_k^T> - sum_j t_j h_j`` exactly in coefficient
+space. On the feasible set every sum is non-negative or zero, so
+``f(x) >= r(x) >= r_0 - sum_{a != 0} |r_a| max_{x in box} |x^a|``
+(after Löfberg, "Pre- and post-processing sum-of-squares programs in practice",
+IEEE TAC 54(5), 2009, Sec. IV).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def svec_to_mat(v: np.ndarray, k: int) -> np.ndarray:
+    """Symmetric matrix from Clarabel's svec (upper triangle by columns, off-diagonals * sqrt 2)."""
+    iu, ju = np.triu_indices(k)
+    order = np.lexsort((iu, ju))
+    iu, ju = iu[order], ju[order]
+    M = np.zeros((k, k))
+    vals = np.where(iu == ju, v, v / np.sqrt(2.0))
+    M[iu, ju] = vals
+    M[ju, iu] = vals
+    return M
+
+
+def mat_to_svec(M: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`svec_to_mat`."""
+    k = M.shape[0]
+    iu, ju = np.triu_indices(k)
+    order = np.lexsort((iu, ju))
+    iu, ju = iu[order], ju[order]
+    return np.where(iu == ju, M[iu, ju], M[iu, ju] * np.sqrt(2.0))
+
+
+def box_from_constraints(nvars: int, ineqs) -> tuple[np.ndarray, np.ndarray]:
+    """Variable bounds implied by univariate constraints of degree <= 2.
+
+    ``c0 + c1 x >= 0`` gives a half-line; ``c0 + c1 x + c2 x^2 >= 0`` with
+    ``c2 < 0`` gives the interval between its real roots.
+    """
+    lo, hi = np.full(nvars, -np.inf), np.full(nvars, np.inf)
+    for g in ineqs:
+        used = g.variables_used()
+        if used.size != 1 or g.degree > 2:
+            continue
+        i = int(used[0])
+        c = np.zeros(3)
+        for row, a in zip(g.exponents, g.coefficients):
+            c[row[i]] += a
+        if g.degree == 1 and c[1] != 0:
+            root = -c[0] / c[1]
+            if c[1] > 0:
+                lo[i] = max(lo[i], root)
+            else:
+                hi[i] = min(hi[i], root)
+        elif g.degree == 2 and c[2] < 0:
+            disc = c[1] ** 2 - 4 * c[2] * c[0]
+            if disc >= 0:
+                r1, r2 = sorted([(-c[1] + s * np.sqrt(disc)) / (2 * c[2]) for s in (1, -1)])
+                lo[i], hi[i] = max(lo[i], r1), min(hi[i], r2)
+    return lo, hi
+
+
+def monomial_abs_max(exps: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``max_{lo <= x <= hi} |x^a|`` for each exponent row (inf when unbounded)."""
+    radius = np.maximum(np.abs(lo), np.abs(hi))
+    with np.errstate(invalid="ignore"):
+        pw = np.where(exps > 0, radius[None, :] ** exps, 1.0)
+    return np.prod(pw, axis=1)
+
+
+def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, float, float]:
+    """Safe bound, smallest Gram eigenvalue and largest residual.
+
+    Parameters
+    ----------
+    relax : Relaxation
+    z : ndarray
+        Dual vector in Clarabel row order.
+    f_full : ndarray, shape (M,)
+        Objective coefficients on the moment table (constant first).
+    box : (lo, hi) or None
+        Variable bounds of the feasible set.
+    """
+    zc = np.array(z, dtype=float)
+    min_eig = np.inf
+    for blk in relax.blocks:
+        if blk.kind == "equality":
+            continue
+        sl = slice(blk.start, blk.start + blk.nrows)
+        Z = svec_to_mat(zc[sl], blk.size)
+        w, V = np.linalg.eigh(Z)
+        min_eig = min(min_eig, float(w[0]))
+        if w[0] < 0:
+            zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
+    r = f_full - relax.phi.T @ zc
+    resid = float(np.max(np.abs(r[1:]))) if r.size > 1 else 0.0
+    if box is None:
+        return float("nan"), min_eig, resid
+    lo, hi = box
+    weights = monomial_abs_max(relax.moments[1:], np.asarray(lo, float), np.asarray(hi, float))
+    nz = r[1:] != 0
+    if np.any(~np.isfinite(weights[nz])):
+        return float("nan"), min_eig, resid
+    return float(r[0] - np.sum(np.abs(r[1:][nz]) * weights[nz])), min_eig, resid
+
+
+def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray) -> float:
+    """Safe bound without a box: absorb the residual into the Gram matrix, test PSD.
+
+    When the corrected Gram matrix is singular (a minimiser is attained), lower
+    the bound by ``eps`` on the constant entry, which adds ``eps`` to the
+    quadratic form along every ``m(x*)`` (first entry 1), for growing ``eps``.
+
+    Each residual coefficient ``r_a`` is moved into one Gram entry ``(i, j)``
+    with ``b_i + b_j = a`` so the identity ``f - lambda = m^T Z m`` holds
+    exactly; the bound ``lambda`` stands only if the adjusted ``Z`` is PSD with
+    a margin over its rounding error. Single dense moment block only.
+    """
+    psd = [b for b in relax.blocks if b.kind != "equality"]
+    if len(psd) != 1 or relax.nzero:
+        return float("nan")
+    blk = psd[0]
+    zc = np.array(z, dtype=float)
+    sl = slice(blk.start, blk.start + blk.nrows)
+    Z = svec_to_mat(zc[sl], blk.size)
+    w, V = np.linalg.eigh(Z)
+    zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
+    r = f_full - relax.phi.T @ zc
+    phi = relax.phi.tocsc()
+    for a in np.flatnonzero(r[1:] != 0) + 1:
+        col = phi[:, a]
+        rows, vals = col.indices, col.data
+        if rows.size == 0:
+            return float("nan")
+        k = int(np.argmax(np.abs(vals)))
+        zc[rows[k]] += r[a] / vals[k]
+    row00 = blk.start  # entry (0, 0): the constant basis monomial times itself
+    if np.any(blk.basis[0] != 0):
+        return float("nan")
+    scale = max(1.0, abs(float((f_full - relax.phi.T @ zc)[0])))
+    for eps in (0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3):
+        trial = zc.copy()
+        trial[row00] += eps * scale
+        Z = svec_to_mat(trial[sl], blk.size)
+        margin = 1e-13 * blk.size * max(1.0, float(np.max(np.abs(Z))))
+        if np.linalg.eigvalsh(Z)[0] >= margin:
+            return float((f_full - relax.phi.T @ trial)[0])
+    return float("nan")

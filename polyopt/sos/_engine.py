@@ -1,0 +1,197 @@
+"""One compiled relaxation: build once, solve for any objective coefficients."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ._certify import box_from_constraints, global_safe_bound, safe_bound
+from ._extract import violation
+from ._poly import Polynomial
+from ._recertify import recertify
+from ._recover import recover
+from ._relax import build_relaxation
+from ._result import Certificate, SOSResult
+from ._solvers import Status, make_runner
+
+#: Solver tolerance at or below which an optimal dual value is reported as the bound.
+ACCURATE_TOL = 1e-7
+
+_INFEASIBLE = (Status.INFEASIBLE, Status.INFEASIBLE_INACCURATE)
+_UNBOUNDED = (Status.UNBOUNDED, Status.UNBOUNDED_INACCURATE)
+_USABLE = (Status.OPTIMAL, Status.OPTIMAL_INACCURATE)
+
+_MESSAGES = {
+    Status.OPTIMAL: "Solved; `bound` is the SOS certificate value.",
+    Status.OPTIMAL_INACCURATE: (
+        "Solved only to reduced accuracy; `bound` is the safe bound (PSD-corrected dual, residual "
+        "bounded over the box), or nan when no box is known. Tighten `tol` or use Clarabel."
+    ),
+    Status.INFEASIBLE: (
+        "No SOS certificate exists at this order (the moment problem is unbounded): the objective is "
+        "unbounded below on the set, or the relaxation is too weak; raise `order`."
+    ),
+    Status.UNBOUNDED: "The SOS value is unbounded above: the constraint set is empty.",
+    Status.ITERATION_LIMIT: "Iteration limit reached; `bound` is the safe bound if one could be made.",
+    Status.TIME_LIMIT: "Time limit reached; `bound` is the safe bound if one could be made.",
+    Status.NUMERICAL_ERROR: "The solver failed numerically; `bound` is the safe bound if one could be made.",
+}
+
+
+def _box_only(nvars, ineqs, eqs, box):
+    """True when every constraint is univariate of degree <= 2 and all variables are bounded."""
+    if eqs or box is None or not np.all(np.isfinite(box[0]) & np.isfinite(box[1])):
+        return False
+    return all(g.variables_used().size == 1 and g.degree <= 2 for g in ineqs)
+
+
+class Engine:
+    """Relaxation data and a solver set up once for a fixed objective support.
+
+    Parameters
+    ----------
+    nvars : int
+    support : ndarray of int, shape (m, nvars)
+        Objective support; coefficients are given to :meth:`solve`.
+    ineqs, eqs : sequence of Polynomial
+    order : int
+    sparsity : Sparsity
+    settings : Settings
+    coefficients : ndarray, shape (m,)
+        Initial coefficients (for the solver set-up).
+    """
+
+    def __init__(self, nvars, support, ineqs, eqs, order, sparsity, settings, coefficients):
+        t0 = time.perf_counter()
+        self.nvars, self.support = nvars, np.asarray(support, dtype=np.int64)
+        self.ineqs, self.eqs, self.settings = list(ineqs), list(eqs), settings
+        self.relax = build_relaxation(
+            nvars, self.support, self.ineqs, self.eqs, order, correlative=sparsity.correlative,
+            term=sparsity.term, term_steps=sparsity.term_steps, newton=settings.newton,
+        )
+        self.box = self._box()
+        self.box_only = _box_only(nvars, self.ineqs, self.eqs, self.box)
+        t1 = time.perf_counter()
+        q, _ = self.relax.objective_vector(np.asarray(coefficients, dtype=float))
+        self.runner = make_runner(self.relax, q, settings)
+        t2 = time.perf_counter()
+        self.build_time, self.setup_time = t1 - t0, t2 - t1
+
+    def _box(self):
+        if self.settings.box is not None:
+            lo, hi = (np.broadcast_to(np.asarray(v, float), (self.nvars,)) for v in self.settings.box)
+            return lo, hi
+        lo, hi = box_from_constraints(self.nvars, self.ineqs)
+        return (lo, hi) if np.all(np.isfinite(lo) & np.isfinite(hi)) else None
+
+    @property
+    def sizes(self) -> dict:
+        r = self.relax
+        return {
+            "psd_blocks": r.psd_sizes,
+            "equations": int(r.moments.shape[0]),
+            "zero_rows": int(r.nzero),
+            "variables": int(r.moments.shape[0] - 1),
+            "cliques": [int(c.size) for c in r.cliques],
+        }
+
+    def solve(self, coefficients, extra_times=None) -> SOSResult:
+        """Solve with objective ``sum_k coefficients[k] x^support[k]``."""
+        coefficients = np.asarray(coefficients, dtype=float)
+        q, q0 = self.relax.objective_vector(coefficients)
+        raw = self.runner.solve(q)
+        t0 = time.perf_counter()
+        f = Polynomial(self.support, coefficients, self.nvars)
+        f_full = np.concatenate([[q0], q])
+        safe, min_eig, resid = self._safe(raw, f_full)
+        bound, success, source = self._bound(raw, q0, safe)
+        mins, ranks, flat, kind = [], (), False, "none"
+        if raw.status not in _INFEASIBLE + _UNBOUNDED and np.all(np.isfinite(raw.y)):
+            y_full = np.concatenate([[1.0], raw.y])
+            mins, ranks, flat, kind = recover(
+                self.relax, y_full, f, self.ineqs, self.eqs, bound, self.box, self.box_only, self.settings
+            )
+        status, bound, success, source, safe = self._validate(raw, f, f_full, mins, bound, success, source, safe)
+        cert = self._certificate(f, mins, ranks, flat, kind, bound, success, safe, min_eig, resid)
+        t_ex = time.perf_counter() - t0
+        times = {"build": 0.0, "setup": 0.0, **(extra_times or {})}
+        times.update(solve=raw.wall_time, solver=raw.solver_time, extract=t_ex)
+        times["total"] = sum(times[k] for k in times if k not in ("solver", "total"))
+        message = _MESSAGES[_base(status)]
+        if status != raw.status:
+            message = (f"The solver reported {raw.solver_status!r}, but a feasible point lies below its dual "
+                       "value, so the solve is inaccurate. " + message)
+        return SOSResult(
+            status, bound, mins, cert, times, self.sizes, success, message,
+            raw.solver_status, raw.iterations, raw.primal_objective + q0, raw.dual_objective + q0,
+            bound_source=source, moments=np.concatenate([[1.0], raw.y]),
+        )
+
+    def _validate(self, raw, f, f_full, mins, bound, success, source, safe):
+        """Demote a dual value that a feasible point disproves; recertify global problems."""
+        status = raw.status
+        if source == "dual" and mins and min(f(x) for x in mins) < bound - self._slack(bound):
+            # A feasible point below the "optimal" dual value disproves it: the solve was inaccurate.
+            status = Status.OPTIMAL_INACCURATE
+            bound, source = (safe, "safe") if np.isfinite(safe) else (float("nan"), "none")
+            success = bool(np.isfinite(bound))
+        if source == "none" and self.box is None and status in _USABLE and self.settings.bound != "dual":
+            value = raw.dual_objective + f_full[0]
+            if mins:
+                value = min(value, min(f(x) for x in mins))
+            safe = recertify(self.relax, f_full, value)
+            if np.isfinite(safe):
+                bound, source, success = safe, "safe", True
+        return status, bound, success, source, safe
+
+    def _slack(self, bound):
+        """Rounding slack for comparing f(x*) with a dual value (100 x the solver tolerance)."""
+        return 100 * self.settings.tol * max(1.0, abs(bound))
+
+    def _safe(self, raw, f_full):
+        if raw.status in _INFEASIBLE + _UNBOUNDED or not np.all(np.isfinite(raw.z)):
+            return float("nan"), float("nan"), float("nan")
+        safe, min_eig, resid = safe_bound(self.relax, raw.z, f_full, self.box)
+        if self.box is None:
+            safe = global_safe_bound(self.relax, raw.z, f_full)
+        return safe, min_eig, resid
+
+    def _bound(self, raw, q0, safe):
+        """(bound, success, source): the dual value only from an accurate optimal solve."""
+        if raw.status in _INFEASIBLE:
+            return -np.inf, False, "none"
+        if raw.status in _UNBOUNDED:
+            return np.inf, False, "none"
+        optimal = raw.status == Status.OPTIMAL
+        usable = optimal or raw.status == Status.OPTIMAL_INACCURATE
+        mode = self.settings.bound
+        accurate = optimal and self.settings.tol <= ACCURATE_TOL
+        if mode == "dual" and optimal or (mode == "auto" and accurate):
+            return raw.dual_objective + q0, True, "dual"
+        if np.isfinite(safe):
+            return safe, usable, "safe"
+        if mode == "auto" and optimal:
+            return raw.dual_objective + q0, True, "dual"
+        return float("nan"), False, "none"
+
+    def _certificate(self, f, mins, ranks, flat, kind, bound, success, safe, min_eig, resid):
+        if mins:
+            vals = np.array([f(x) for x in mins])
+            gap = float(vals.min() - bound) if np.isfinite(bound) else float("nan")
+            viol = float(max(violation(x, self.ineqs, self.eqs) for x in mins))
+        else:
+            gap = viol = float("nan")
+        tol = self.settings.gap_tol * max(1.0, abs(bound)) if np.isfinite(bound) else 0.0
+        certified = bool(success and mins and gap <= tol and viol <= self.settings.feas_tol)
+        ranks = tuple(int(r) for r in ranks)
+        return Certificate(
+            max(ranks) if ranks else -1, ranks, bool(flat), kind, gap, viol, safe, min_eig, resid, certified
+        )
+
+
+def _base(status: Status) -> Status:
+    return {
+        Status.INFEASIBLE_INACCURATE: Status.INFEASIBLE,
+        Status.UNBOUNDED_INACCURATE: Status.UNBOUNDED,
+    }.get(status, status)

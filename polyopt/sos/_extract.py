@@ -1,0 +1,128 @@
+"""Minimiser extraction from moments: flatness, Henrion-Lasserre atoms, fallback.
+
+Notes
+-----
+Flatness (Curto & Fialkow 1996): if ``rank M_s(y) = rank M_{s-d_K}(y)`` for some
+``d_K <= s <= d``, ``d_K = max(1, ceil(deg g_i / 2))``, the moments come from a
+measure with ``r = rank M_s`` atoms, all global minimisers. The atoms are read
+off with the algorithm of Henrion & Lasserre, "Detecting global optimality and
+extracting solutions in GloptiPoly" (2005), Sec. 4: ``M_s = V V^T``, a column
+basis ``U = V V[w]^{-1}`` on pivot monomials ``w`` of degree < s, multiplication
+matrices ``N_i`` (rows ``x_i w``), and one common Schur basis of a random
+combination of the ``N_i``. Sparse problems join the atoms of the cliques on
+their overlaps (Lasserre 2006, Thm. 3.7).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.optimize import minimize as _local_minimize
+
+from ._monomials import monomials_up_to
+
+
+def moment_matrix(relax, y_full, clique, s):
+    """``M_s(y)`` on the clique's variables and its basis, or (None, basis) if moments are missing."""
+    basis = monomials_up_to(relax.nvars, s, clique)
+    k = basis.shape[0]
+    iu, ju = np.triu_indices(k)
+    idx = relax.index.find(basis[iu] + basis[ju])
+    if np.any(idx < 0):
+        return None, basis
+    M = np.zeros((k, k))
+    M[iu, ju] = y_full[idx]
+    M[ju, iu] = y_full[idx]
+    return M, basis
+
+
+def numerical_rank(M: np.ndarray, tol: float) -> int:
+    """Number of eigenvalues above ``tol`` times the largest."""
+    w = np.linalg.eigvalsh(M)
+    top = max(w[-1], 1e-300)
+    return int(np.sum(w > tol * top))
+
+
+def _flat_order(relax, y_full, clique, dk, tol):
+    """(s, rank, M_s, basis) for the largest flat s, or (None, rank, None, None).
+
+    Uses the largest ``t <= d`` whose full moment matrix ``M_t`` is available
+    (a Newton-reduced or term-sparse basis may lack some moments).
+    """
+    mats = {}
+    for s in range(0, relax.order + 1):
+        M, basis = moment_matrix(relax, y_full, clique, s)
+        if M is None:
+            break
+        mats[s] = (numerical_rank(M, tol) if s else 1, M, basis)
+    top = max(mats) if mats else -1
+    for s in range(top, dk - 1, -1):
+        if s - dk >= 0 and mats[s][0] == mats[s - dk][0]:
+            return s, mats[s][0], mats[s][1], mats[s][2]
+    return None, (mats[top][0] if top >= 1 else -1), None, None
+
+
+def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng) -> np.ndarray | None:
+    """Henrion-Lasserre atoms (r x len(clique)) of a flat moment matrix."""
+    w, Q = np.linalg.eigh(M)
+    V = Q[:, -r:] * np.sqrt(np.maximum(w[-r:], 0.0))
+    low = np.flatnonzero(basis.sum(axis=1) < s)
+    _, _, piv = sla.qr(V[low].T, pivoting=True, mode="economic")
+    rows = low[piv[:r]]
+    try:
+        U = V @ np.linalg.inv(V[rows])
+    except np.linalg.LinAlgError:
+        return None
+    lookup = {row.tobytes(): i for i, row in enumerate(basis)}
+    N = []
+    for v in clique:
+        shifted = basis[rows].copy()
+        shifted[:, v] += 1
+        pos = [lookup.get(row.tobytes(), -1) for row in shifted]
+        if min(pos) < 0:
+            return None
+        N.append(U[pos])
+    c = rng.uniform(0.5, 1.5, len(N))
+    c /= c.sum()
+    _, Qs = sla.schur(sum(ci * Ni for ci, Ni in zip(c, N)), output="real")
+    return np.array([[Qs[:, j] @ Ni @ Qs[:, j] for Ni in N] for j in range(r)])
+
+
+def join_atoms(nvars, cliques, atoms, tol=1e-3, cap=256):
+    """Full points whose restriction to every clique is one of that clique's atoms."""
+    partial = [(np.full(nvars, np.nan))]
+    for c, A in zip(cliques, atoms):
+        nxt = []
+        for p in partial:
+            for a in A:
+                known = ~np.isnan(p[c])
+                if np.all(np.abs(p[c][known] - a[known]) <= tol * (1 + np.abs(a[known]))):
+                    q = p.copy()
+                    q[c] = np.where(known, q[c], a)
+                    nxt.append(q)
+        partial = nxt[:cap]
+    return [np.nan_to_num(p) for p in partial]
+
+
+def violation(x, ineqs, eqs) -> float:
+    """Largest violation of ``g_i(x) >= 0`` and ``h_j(x) = 0``."""
+    v = [max(0.0, -g(x)) for g in ineqs] + [abs(h(x)) for h in eqs]
+    return max(v) if v else 0.0
+
+
+def polish(x0, f, ineqs, eqs, box, box_only):
+    """Local refinement: L-BFGS-B for box-only sets, SLSQP otherwise."""
+    x0 = np.asarray(x0, dtype=float)
+    if box is not None:
+        x0 = np.clip(x0, box[0], box[1])
+    if box_only:
+        bounds = list(zip(box[0], box[1])) if box is not None else None
+        res = _local_minimize(f, x0, jac=f.gradient, method="L-BFGS-B", bounds=bounds,
+                              options={"maxiter": 200, "ftol": 1e-15, "gtol": 1e-10})
+        return res.x if np.isfinite(res.fun) and res.fun <= f(x0) else x0
+    cons = [{"type": "ineq", "fun": g, "jac": g.gradient} for g in ineqs]
+    cons += [{"type": "eq", "fun": h, "jac": h.gradient} for h in eqs]
+    res = _local_minimize(f, x0, jac=f.gradient, method="SLSQP", constraints=cons,
+                          options={"maxiter": 200, "ftol": 1e-14})
+    better = violation(res.x, ineqs, eqs) <= max(violation(x0, ineqs, eqs), 1e-9)
+    return res.x if better and np.all(np.isfinite(res.x)) else x0

@@ -1,0 +1,81 @@
+"""A second, strictly feasible solve that certifies a slightly lower bound.
+
+When an inexact dual cannot be repaired into an exact SOS identity (its Gram
+matrix is singular at the optimum, as whenever a minimiser is attained), fix
+``lambda_c = lambda - delta`` below the reported value and look for the most
+interior Gram matrix:
+
+    maximise t  s.t.  f - lambda_c = m^T Z m  (coefficient equations),
+                      Z - t I >= 0,  t <= 1.
+
+With ``t > 0`` the residual of the equations is absorbed into ``Z`` and the
+identity checked PSD in floating point; ``lambda_c`` is then a safe bound
+(Löfberg, IEEE TAC 54(5), 2009, Sec. IV; Peyrl & Parrilo, TCS 409, 2008).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ._certify import mat_to_svec, svec_to_mat
+
+
+def _interior_gram(relax, target: np.ndarray):
+    """Solve the max-t problem with Clarabel; returns the Gram svec or None."""
+    import clarabel
+
+    blk = [b for b in relax.blocks if b.kind != "equality"][0]
+    nrows, k = blk.nrows, blk.size
+    M = relax.moments.shape[0]
+    eye = sp.csc_matrix(mat_to_svec(np.eye(k)).reshape(-1, 1))
+    A_eq = sp.hstack([sp.csc_matrix((M, 1)), relax.phi.T.tocsc()])
+    A_cap = sp.csc_matrix(([1.0], ([0], [0])), shape=(1, nrows + 1))
+    A_psd = sp.hstack([eye, -sp.eye(nrows)])
+    A = sp.vstack([A_eq, A_cap, A_psd]).tocsc()
+    b = np.concatenate([target, [1.0], np.zeros(nrows)])
+    c = np.zeros(nrows + 1)
+    c[0] = -1.0
+    st = clarabel.DefaultSettings()
+    st.verbose = False
+    st.direct_solve_method = "faer"
+    cones = [clarabel.ZeroConeT(M), clarabel.NonnegativeConeT(1), clarabel.PSDTriangleConeT(k)]
+    sol = clarabel.DefaultSolver(sp.csc_matrix((nrows + 1, nrows + 1)), c, A, b, cones, st).solve()
+    if str(sol.status) not in ("Solved", "AlmostSolved") or sol.x[0] <= 0:
+        return None
+    return np.asarray(sol.x[1:])
+
+
+def recertify(relax, f_full: np.ndarray, value: float, deltas=(1e-6, 1e-5, 1e-4, 1e-3)) -> float:
+    """Largest ``value - delta * max(1, |value|)`` proved by an exact, PSD Gram identity.
+
+    Only for a single dense moment block without equalities (global problems);
+    returns nan when no trial succeeds.
+    """
+    psd = [b for b in relax.blocks if b.kind != "equality"]
+    if len(psd) != 1 or relax.nzero or not np.isfinite(value):
+        return float("nan")
+    blk = psd[0]
+    phi_c = relax.phi.tocsc()
+    for delta in deltas:
+        lam = value - delta * max(1.0, abs(value))
+        target = f_full.copy()
+        target[0] -= lam
+        z = _interior_gram(relax, target)
+        if z is None:
+            continue
+        r = target - relax.phi.T @ z
+        for a in np.flatnonzero(r != 0):
+            col = phi_c[:, a]
+            if col.nnz == 0:
+                z = None
+                break
+            j = int(np.argmax(np.abs(col.data)))
+            z[col.indices[j]] += r[a] / col.data[j]
+        if z is None:
+            continue
+        Z = svec_to_mat(z, blk.size)
+        margin = 1e-13 * blk.size * max(1.0, float(np.max(np.abs(Z))))
+        if np.linalg.eigvalsh(Z)[0] >= margin:
+            return float(lam)
+    return float("nan")

@@ -1,0 +1,77 @@
+"""From a solver's moments to minimisers: flat extraction first, then the fallback."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._extract import _flat_order, hl_atoms, join_atoms, moment_matrix, polish, violation
+
+
+def _clique_degrees(relax, ineqs, eqs):
+    dk = [1] * len(relax.cliques)
+    for blk in relax.blocks:
+        if blk.kind == "localizing":
+            dk[blk.clique] = max(dk[blk.clique], -(-ineqs[blk.constraint].degree // 2))
+        elif blk.kind == "equality":
+            dk[blk.clique] = max(dk[blk.clique], -(-eqs[blk.constraint].degree // 2))
+    return dk
+
+
+def _accept(points, f, ineqs, eqs, bound, opts):
+    """Points that are feasible and, when the bound is finite, attain it."""
+    out = []
+    for x in points:
+        if violation(x, ineqs, eqs) > opts.feas_tol:
+            continue
+        if np.isfinite(bound) and f(x) - bound > opts.gap_tol * max(1.0, abs(bound)):
+            continue
+        if all(np.max(np.abs(x - y)) > 1e-6 for y in out):
+            out.append(x)
+    return out
+
+
+def _fallback_starts(relax, y_full, nvars):
+    """First moments, then sigma points mean +- sqrt(lambda_k) v_k of the moment covariance."""
+    first = np.eye(nvars, dtype=np.int64)
+    idx = relax.index.find(first)
+    mean = np.where(idx >= 0, y_full[np.maximum(idx, 0)], 0.0)
+    starts = [mean]
+    for c in relax.cliques:
+        M, _ = moment_matrix(relax, y_full, c, 1)
+        if M is None:
+            continue
+        cov = M[1:, 1:] - np.outer(M[0, 1:], M[0, 1:])
+        w, V = np.linalg.eigh(0.5 * (cov + cov.T))
+        for k in np.flatnonzero(w > 1e-9 * max(w[-1], 1e-300))[::-1][:4]:
+            for sign in (1.0, -1.0):
+                x = mean.copy()
+                x[c] = M[0, 1:] + sign * np.sqrt(w[k]) * V[:, k]
+                starts.append(x)
+    return starts
+
+
+def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts):
+    """Minimisers, per-clique ranks, flatness and the extraction kind."""
+    rng = np.random.default_rng(12345)
+    dks = _clique_degrees(relax, ineqs, eqs)
+    ranks, atoms, flat = [], [], True
+    for c, dk in zip(relax.cliques, dks):
+        s, r, M, basis = _flat_order(relax, y_full, c, dk, opts.rank_tol)
+        ranks.append(r)
+        A = hl_atoms(M, basis, s, r, c, rng) if s is not None else None
+        flat = flat and A is not None
+        atoms.append(A)
+    if flat:
+        cands = join_atoms(relax.nvars, relax.cliques, atoms)
+        if opts.polish:
+            cands = [polish(x, f, ineqs, eqs, box, box_only) for x in cands]
+        good = _accept(cands, f, ineqs, eqs, bound, opts)
+        if good:
+            return good, ranks, True, "flat"
+    starts = _fallback_starts(relax, y_full, relax.nvars)
+    if opts.polish:
+        starts = [polish(x, f, ineqs, eqs, box, box_only) for x in starts]
+    elif box is not None:
+        starts = [np.clip(x, box[0], box[1]) for x in starts]
+    starts.sort(key=lambda x: (violation(x, ineqs, eqs) > opts.feas_tol, f(x)))
+    return [starts[0]], ranks, False, "fallback"

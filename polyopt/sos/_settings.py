@@ -1,0 +1,147 @@
+"""Frozen, validated settings of the SOS engine."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import SettingsError
+
+SOLVERS = ("clarabel", "scs", "mosek")
+LINEAR_SOLVERS = ("faer", "qdldl", "auto")
+TERM_METHODS = (None, "block", "chordal")
+
+
+def _positive(name, value, allow_none=False):
+    if value is None and allow_none:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+        raise SettingsError(f"`{name}` must be a positive number, got {value!r}.")
+
+
+@dataclass(frozen=True)
+class Sparsity:
+    """Which sparsity to exploit.
+
+    Parameters
+    ----------
+    correlative : bool
+        Cliques of a chordal extension of the variable-interaction graph.
+    term : {None, "block", "chordal"}
+        TSSOS term sparsity: connected components ("block") or a chordal
+        extension ("chordal") of the term graph; None for none.
+    term_steps : int
+        Support-extension steps of the term-sparsity hierarchy (>= 1).
+    """
+
+    correlative: bool = False
+    term: str | None = None
+    term_steps: int = 1
+
+    def __post_init__(self):
+        if not isinstance(self.correlative, bool):
+            raise SettingsError(f"`correlative` must be True or False, got {self.correlative!r}.")
+        if self.term not in TERM_METHODS:
+            raise SettingsError(f"`term` must be one of {TERM_METHODS}, got {self.term!r}.")
+        if isinstance(self.term_steps, bool) or not isinstance(self.term_steps, int) or self.term_steps < 1:
+            raise SettingsError(f"`term_steps` must be an integer >= 1, got {self.term_steps!r}.")
+
+    @classmethod
+    def parse(cls, spec) -> Sparsity:
+        """From None, a Sparsity, or a string such as "correlative", "term",
+        "term:chordal", "correlative+term"."""
+        if spec is None or isinstance(spec, Sparsity):
+            return spec or cls()
+        if not isinstance(spec, str):
+            raise SettingsError(f"`sparsity` must be None, a string or a Sparsity, got {spec!r}.")
+        corr, term = False, None
+        for part in spec.replace(" ", "").lower().split("+"):
+            if part in ("", "none", "dense"):
+                continue
+            if part == "correlative":
+                corr = True
+            elif part in ("term", "term:block"):
+                term = "block"
+            elif part == "term:chordal":
+                term = "chordal"
+            else:
+                raise SettingsError(
+                    "`sparsity` must combine 'correlative' and 'term' (or 'term:chordal') with '+', "
+                    f"got {spec!r}."
+                )
+        return cls(corr, term)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Settings of one relaxation and its solve.
+
+    Parameters
+    ----------
+    solver : {"clarabel", "scs", "mosek"}
+        Conic back-end. Clarabel (interior point) is the default and certifies;
+        SCS (first order, warm-started on re-solves) is for fast repeated steps.
+    tol : float
+        Feasibility and gap tolerance handed to the solver.
+    max_iter : int, optional
+        Iteration cap (default: 200 for Clarabel, 100000 for SCS).
+    time_limit : float, optional
+        Wall-clock limit in seconds.
+    verbose : bool
+        Let the solver print.
+    linear_solver : {"faer", "qdldl", "auto"}
+        Clarabel's direct KKT solver ("faer" is about 10x faster on dense blocks).
+    scs_acceleration : int
+        SCS Anderson acceleration memory (0 disables).
+    newton : bool
+        Newton-polytope basis reduction for unconstrained dense problems.
+    rank_tol : float
+        Relative eigenvalue threshold of the numerical rank of moment matrices.
+    polish : bool
+        Polish extracted points with a local solver.
+    feas_tol : float
+        Largest constraint violation accepted for a minimiser.
+    gap_tol : float
+        Relative gap ``(f(x*) - bound) / max(1, |bound|)`` that certifies a minimiser.
+    box : tuple of (lower, upper) arrays, optional
+        Known variable bounds of the feasible set, for the safe bound; by default
+        they are read from univariate constraints of degree <= 2.
+    bound : {"auto", "dual", "safe"}
+        Which value ``result.bound`` reports. "auto": the solver's dual value after
+        an optimal solve with ``tol <= 1e-7``, else the safe bound (else, for an
+        optimal solve without a box, the dual value). "dual": the dual value when
+        optimal, else the safe bound. "safe": only the safe bound.
+    """
+
+    solver: str = "clarabel"
+    tol: float = 1e-8
+    max_iter: int | None = None
+    time_limit: float | None = None
+    verbose: bool = False
+    linear_solver: str = "faer"
+    scs_acceleration: int = 10
+    newton: bool = True
+    rank_tol: float = 1e-4
+    polish: bool = True
+    feas_tol: float = 1e-6
+    gap_tol: float = 1e-6
+    box: tuple | None = None
+    bound: str = "auto"
+
+    def __post_init__(self):
+        if self.solver not in SOLVERS:
+            raise SettingsError(f"`solver` must be one of {SOLVERS}, got {self.solver!r}.")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise SettingsError(f"`linear_solver` must be one of {LINEAR_SOLVERS}, got {self.linear_solver!r}.")
+        for name in ("tol", "rank_tol", "feas_tol", "gap_tol"):
+            _positive(name, getattr(self, name))
+        _positive("time_limit", self.time_limit, allow_none=True)
+        if self.max_iter is None:
+            object.__setattr__(self, "max_iter", 200 if self.solver != "scs" else 100_000)
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise SettingsError(f"`max_iter` must be an integer >= 1, got {self.max_iter!r}.")
+        if not isinstance(self.scs_acceleration, int) or self.scs_acceleration < 0:
+            raise SettingsError(f"`scs_acceleration` must be an integer >= 0, got {self.scs_acceleration!r}.")
+        if self.bound not in ("auto", "dual", "safe"):
+            raise SettingsError(f"`bound` must be 'auto', 'dual' or 'safe', got {self.bound!r}.")
+        if self.box is not None and (not isinstance(self.box, tuple) or len(self.box) != 2):
+            raise SettingsError(f"`box` must be a (lower, upper) tuple, got {self.box!r}.")

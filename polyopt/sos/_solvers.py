@@ -1,0 +1,182 @@
+"""Conic back-ends (Clarabel, SCS) on the relaxation data, with explicit status maps.
+
+Statuses describe the SOS program ``max lambda`` (the dual of the moment
+problem handed to the solver): a moment problem that is unbounded below means
+no certificate exists ("infeasible"); an infeasible moment problem means the
+constraint set is empty and lambda can grow without bound ("unbounded").
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..errors import SettingsError
+
+
+class Status(str, Enum):
+    """Outcome of a relaxation, from the side of the SOS program ``max lambda``."""
+
+    OPTIMAL = "optimal"
+    OPTIMAL_INACCURATE = "optimal_inaccurate"
+    INFEASIBLE = "infeasible"
+    INFEASIBLE_INACCURATE = "infeasible_inaccurate"
+    UNBOUNDED = "unbounded"
+    UNBOUNDED_INACCURATE = "unbounded_inaccurate"
+    ITERATION_LIMIT = "iteration_limit"
+    TIME_LIMIT = "time_limit"
+    NUMERICAL_ERROR = "numerical_error"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+# Clarabel solves the moment problem: its "primal infeasible" is an empty set
+# (SOS unbounded), its "dual infeasible" a moment ray (no SOS certificate).
+CLARABEL_STATUS = {
+    "Solved": Status.OPTIMAL,
+    "AlmostSolved": Status.OPTIMAL_INACCURATE,
+    "PrimalInfeasible": Status.UNBOUNDED,
+    "AlmostPrimalInfeasible": Status.UNBOUNDED_INACCURATE,
+    "DualInfeasible": Status.INFEASIBLE,
+    "AlmostDualInfeasible": Status.INFEASIBLE_INACCURATE,
+    "MaxIterations": Status.ITERATION_LIMIT,
+    "MaxTime": Status.TIME_LIMIT,
+    "NumericalError": Status.NUMERICAL_ERROR,
+    "InsufficientProgress": Status.NUMERICAL_ERROR,
+    "CallbackTerminated": Status.NUMERICAL_ERROR,
+    "Unsolved": Status.NUMERICAL_ERROR,
+}
+
+# SCS ``status_val`` (scs/include/glbopts.h): same primal/dual convention.
+SCS_STATUS = {
+    1: Status.OPTIMAL,
+    2: Status.OPTIMAL_INACCURATE,
+    -2: Status.UNBOUNDED,
+    -7: Status.UNBOUNDED_INACCURATE,
+    -1: Status.INFEASIBLE,
+    -6: Status.INFEASIBLE_INACCURATE,
+    -3: Status.NUMERICAL_ERROR,
+    -4: Status.NUMERICAL_ERROR,
+    -5: Status.NUMERICAL_ERROR,
+    0: Status.ITERATION_LIMIT,
+}
+
+
+@dataclass(frozen=True)
+class RawSolution:
+    """What a back-end returns: moments ``y`` (without y_0), duals ``z``, slacks ``s``."""
+
+    status: Status
+    solver_status: str
+    y: np.ndarray
+    z: np.ndarray
+    s: np.ndarray
+    primal_objective: float
+    dual_objective: float
+    iterations: int
+    solver_time: float
+    wall_time: float
+
+
+def _clarabel_settings(opts):
+    import clarabel
+
+    st = clarabel.DefaultSettings()
+    st.verbose = bool(opts.verbose)
+    st.max_iter = int(opts.max_iter)
+    st.tol_feas = st.tol_gap_abs = st.tol_gap_rel = float(opts.tol)
+    st.time_limit = float(opts.time_limit) if opts.time_limit else float("inf")
+    st.chordal_decomposition_enable = False  # keeps data updates allowed
+    st.presolve_enable = False
+    st.direct_solve_method = opts.linear_solver
+    return st
+
+
+class ClarabelRunner:
+    """Clarabel set up once; ``solve(q)`` updates the cost vector and re-solves."""
+
+    def __init__(self, relax, q, opts):
+        import clarabel
+
+        self._relax = relax
+        cones = []
+        if relax.nzero:
+            cones.append(clarabel.ZeroConeT(relax.nzero))
+        cones += [clarabel.PSDTriangleConeT(k) for k in relax.psd_sizes]
+        n = relax.A.shape[1]
+        P = sp.csc_matrix((n, n))
+        self._q = np.array(q, dtype=float)
+        self.solver = clarabel.DefaultSolver(P, self._q, relax.A, relax.b, cones, _clarabel_settings(opts))
+
+    def solve(self, q=None) -> RawSolution:
+        if q is not None and not np.array_equal(q, self._q):
+            self._q = np.array(q, dtype=float)
+            self.solver.update(q=self._q)
+        t0 = time.perf_counter()
+        sol = self.solver.solve()
+        wall = time.perf_counter() - t0
+        raw = str(sol.status)
+        if raw not in CLARABEL_STATUS:
+            raise SettingsError(f"Clarabel returned an unknown status {raw!r}; update the status map.")
+        return RawSolution(
+            CLARABEL_STATUS[raw], raw, np.asarray(sol.x), np.asarray(sol.z), np.asarray(sol.s),
+            float(sol.obj_val), float(sol.obj_val_dual), int(sol.iterations), float(sol.solve_time), wall,
+        )
+
+
+class SCSRunner:
+    """SCS set up once (factorisation cached); re-solves are warm-started."""
+
+    def __init__(self, relax, q, opts):
+        import scs
+
+        self._perm = relax.scs_permutation()
+        self._inv = np.empty_like(self._perm)
+        self._inv[self._perm] = np.arange(self._perm.size)
+        data = {"A": relax.A[self._perm].tocsc(), "b": relax.b[self._perm], "c": np.array(q, dtype=float)}
+        cone = {"z": int(relax.nzero), "s": [int(k) for k in relax.psd_sizes]}
+        self._c = data["c"]
+        self._warm = None
+        self.solver = scs.SCS(
+            data, cone, verbose=bool(opts.verbose), eps_abs=float(opts.tol), eps_rel=float(opts.tol),
+            max_iters=int(opts.max_iter), time_limit_secs=float(opts.time_limit or 0.0),
+            acceleration_lookback=int(opts.scs_acceleration),
+        )
+
+    def solve(self, q=None) -> RawSolution:
+        if q is not None and not np.array_equal(q, self._c):
+            self._c = np.array(q, dtype=float)
+            self.solver.update(c=self._c)
+        t0 = time.perf_counter()
+        if self._warm is None:
+            sol = self.solver.solve()
+        else:
+            sol = self.solver.solve(warm_start=True, x=self._warm[0], y=self._warm[1], s=self._warm[2])
+        wall = time.perf_counter() - t0
+        info = sol["info"]
+        self._warm = (sol["x"], sol["y"], sol["s"])
+        code = int(info["status_val"])
+        status = SCS_STATUS.get(code, Status.NUMERICAL_ERROR)
+        return RawSolution(
+            status, str(info["status"]), np.asarray(sol["x"]), np.asarray(sol["y"])[self._inv],
+            np.asarray(sol["s"])[self._inv], float(info["pobj"]), float(-info["dobj"]) * -1.0,
+            int(info["iter"]), float(info["solve_time"]) / 1e3, wall,
+        )
+
+
+def make_runner(relax, q, opts):
+    """The back-end named by ``opts.solver``."""
+    if opts.solver == "clarabel":
+        return ClarabelRunner(relax, q, opts)
+    if opts.solver == "scs":
+        return SCSRunner(relax, q, opts)
+    if opts.solver == "mosek":
+        from ._mosek import MosekRunner
+
+        return MosekRunner(relax, q, opts)
+    raise SettingsError(f"`solver` must be 'clarabel', 'scs' or 'mosek', got {opts.solver!r}.")
