@@ -17,3 +17,15 @@ from ._scenario import (
     scenario_from_mapping as scenario_from_mapping,
 )
 from ._store import json_safe as json_safe, read_metrics as read_metrics, write_run as write_run
+from ._campaign import Campaign as Campaign, campaign_from_mapping as campaign_from_mapping
+from ._campaign import load_campaign as load_campaign
+from ._campaign_plan import Plan as Plan, PlannedRun as PlannedRun, plan_campaign as plan_campaign
+from ._campaign_sample import Distribution as Distribution
+from ._campaign_store import StoreStatus as StoreStatus, build_index as build_index
+from ._campaign_store import read_index as read_index, store_status as store_status
+from ._runner import CampaignReport as CampaignReport, run_campaign as run_campaign
+from ._runner import default_store as default_store, pending_runs as pending_runs
+from ._runner_executors import execute_run as execute_run, make_executor as make_executor
+from ._store import write_failed_run as write_failed_run
+from ._summary import CampaignSummary as CampaignSummary, summarize as summarize
+from ._summary_plots import plot_summary as plot_summary, write_summary as write_summary

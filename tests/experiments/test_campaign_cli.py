@@ -1,0 +1,77 @@
+"""``polyopt campaign``: run, status, summary, and bad input that writes nothing."""
+
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+from polyopt.cli import main
+
+from ._campaign_helpers import small_config
+
+BAD = {
+    "unknown sweep key": ("[grid]\nno_such_key = [1, 2]\n", r"grid\.no_such_key.*unknown key"),
+    "empty grid": ("[grid]\ndelta_bar = []\n", r"`grid\.delta_bar` must be a non-empty list"),
+    "grid without keys": ("[grid]\n", r"sweeps nothing"),
+    "nan in the grid": ("[grid]\ndelta_bar = [0.1, nan]\n", r"`grid\.delta_bar\[1\]`.*nan"),
+    "inf in a distribution": (
+        'samples = 4\nseed = 1\n[sample]\nu_max = { dist = "uniform", low = 0.1, high = inf }\n',
+        r"`sample\.u_max\.high` must be finite"),
+    "nan in [set]": ("[set]\nhorizon = nan\n[grid]\ndelta_bar = [0.1]\n", r"`set\.horizon`.*nan"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, capsys, case):
+    body, match = BAD[case]
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('name = "bad"\nbase = "scenario1"\n' + body)
+    store = tmp_path / "store"
+    assert main(["campaign", "run", str(cfg), "--store", str(store)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("polyopt campaign: error:")
+    assert re.search(match, err), err
+    assert not store.exists()
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    store = tmp_path / "store"
+    t0 = time.perf_counter()
+    rc = main(["campaign", "run", str(small_config(tmp_path, samples=1)), "--store", str(store),
+               "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1", "--timeout", "1"])
+    elapsed = time.perf_counter() - t0
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "`scheduler` 'tcp://127.0.0.1:1' is not a reachable Dask scheduler" in err
+    assert elapsed < 15  # 1 s connect timeout plus import and planning
+    assert not store.exists()
+
+
+def test_run_status_summary(tmp_path, capsys):
+    cfg = str(small_config(tmp_path, samples=2))
+    store = str(tmp_path / "store")
+    assert main(["campaign", "status", cfg, "--store", store]) == 0
+    assert "4 runs (4 points)" in capsys.readouterr().out
+    assert main(["campaign", "run", cfg, "--store", store, "--workers", "2"]) == 0
+    cap = capsys.readouterr()
+    assert "ran 4: ok 4, diverged 0, failed 0" in cap.out
+    assert "4/4" in cap.err  # the progress bar
+    assert main(["campaign", "run", cfg, "--store", store, "--quiet"]) == 0
+    cap = capsys.readouterr()
+    assert "skipped 4 complete, ran 0" in cap.out and cap.err == ""
+    assert main(["campaign", "status", cfg, "--store", store]) == 0
+    assert "complete 4 (ok 4, diverged 0, failed 0), pending 0" in capsys.readouterr().out
+    assert main(["campaign", "summary", cfg, "--store", store]) == 0
+    out = capsys.readouterr().out
+    assert "regulation" in out and "fl" in out and "kpis.png" in out
+    for name in ("summary.json", "summary.txt", "kpis.png", "success.png"):
+        assert (tmp_path / "store" / "summary" / name).stat().st_size > 0
+
+
+def test_summary_of_an_empty_store_says_so(tmp_path, capsys):
+    cfg = str(small_config(tmp_path, samples=1))
+    assert main(["campaign", "summary", cfg, "--store", str(tmp_path / "none")]) == 2
+    assert "no runs in store" in capsys.readouterr().err

@@ -1,0 +1,61 @@
+"""Kill test: a campaign SIGKILLed mid-way and resumed loses nothing and repeats nothing."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from experiments import load_campaign, plan_campaign, run_campaign
+
+from ._campaign_helpers import REPO, small_config
+
+N_SAMPLES = 24  # x 2 controllers = 48 runs of ~0.15 s
+
+
+def _cli(cfg, store, *extra):
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return [sys.executable, "-m", "polyopt", "campaign", "run", str(cfg), "--store", str(store),
+            "--workers", "2", *extra], env
+
+
+def _complete(store):
+    d = store / "runs"
+    return [p for p in d.iterdir() if (p / "metrics.json").is_file()] if d.is_dir() else []
+
+
+def test_sigkill_then_resume_matches_an_uninterrupted_campaign(tmp_path):
+    cfg = small_config(tmp_path, samples=N_SAMPLES, horizon=2.0)
+    plan = plan_campaign(load_campaign(cfg))
+    assert len(plan) == 48
+    store = tmp_path / "killed"
+    cmd, env = _cli(cfg, store)
+    proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, start_new_session=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    while len(_complete(store)) < 8 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGKILL)  # the runner and its workers
+    proc.wait(timeout=30)
+    proc.stdout.close()
+    proc.stderr.close()
+    before = {p.name: (p / "metrics.json").stat().st_ino for p in _complete(store)}
+    assert proc.returncode == -signal.SIGKILL
+    print(f"complete at the kill: {len(before)} of {len(plan)}")
+    assert 8 <= len(before) < len(plan), "the kill must land mid-way"
+
+    cmd, env = _cli(cfg, store, "--quiet")
+    out = subprocess.run(cmd, env=env, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert f"skipped {len(before)} complete, ran {len(plan) - len(before)}" in out.stdout
+
+    names = sorted(p.name for p in (store / "runs").iterdir())
+    assert names == sorted(r.dir_name for r in plan.runs)       # every run exactly once
+    assert all((store / "runs" / n / "metrics.json").is_file() for n in names)
+    for name, inode in before.items():                           # completed runs kept as is
+        assert (store / "runs" / name / "metrics.json").stat().st_ino == inode
+
+    ref = run_campaign(cfg, tmp_path / "uninterrupted", workers=2)
+    assert (store / "index.csv").read_bytes() == ref.index.read_bytes()
