@@ -2,8 +2,9 @@
 
 ``kpis.png``: success rate per controller, then box plots per controller of
 ``t_end`` (all runs) and of the main KPIs (successful runs).
-``success.png``: success rate against delta_bar and against every other numeric
-setting that varies in the campaign (``sweep_axes``).
+``success.png``: success rate (top row) and run length ``t_end`` of every run
+(bottom row) against delta_bar and every other numeric setting that varies in
+the campaign (``sweep_axes``).
 """
 
 from __future__ import annotations
@@ -27,6 +28,11 @@ BOX_KPIS = (
     ("delta_v_mps", "delta-v [m/s]", True),
     ("final_error", "final_error ||e(T)||", True),
 )
+
+
+#: axis labels with units for the resolved index columns
+_UNITS = {"delta_bar": "delta_bar [time units]", "injection": "injection [length units]",
+          "horizon": "horizon [time units]", "u_max": "u_max (bound on |u_i|)"}
 
 
 def _figure(nrows: int, ncols: int, size: tuple[float, float]):
@@ -62,11 +68,38 @@ def _box(ax, rows: Sequence[Mapping[str, str]], names: list[str], col: str, labe
         ax.text(0.5, 0.5, "no successful runs" if ok_only else "no data", ha="center",
                 va="center", transform=ax.transAxes)
         ax.set_xticks(range(1, len(names) + 1), names)
+        ax.set_xlim(0.5, len(names) + 0.5)
         return
     ax.boxplot([d if d else [np.nan] for d in data], tick_labels=names, showfliers=True)
     for i, d in enumerate(data, start=1):
         ax.annotate(f"n={len(d)}", (i, 0), xycoords=("data", "axes fraction"), ha="center",
                     va="bottom", fontsize=7)
+
+
+def _sweep_figure(rows: Sequence[Mapping[str, str]], summary: CampaignSummary,
+                  path: Path) -> Path:
+    """Success rate (top) and run length t_end (bottom, every run) against each swept axis."""
+    cols = sweep_axes(rows)
+    fig, axes = _figure(2, len(cols), (4.6 * len(cols), 7.0))
+    for j, col in enumerate(cols):
+        ax = axes[0, j]
+        for ctrl, (x, rate, _n) in success_curve(rows, col).items():
+            ax.plot(x, 100 * rate, marker="o", label=ctrl)
+        ax.set(xlabel=_UNITS.get(col, col), ylabel="success rate [%]", ylim=(-5, 105))
+        ax.set_title(f"success rate against {col}", fontsize=9)
+        ax = axes[1, j]
+        for c in summary.controllers:
+            pts = [(_float(r[col]), _float(r.get("t_end"))) for r in rows
+                   if r["controller"] == c.controller]
+            ax.scatter(*zip(*pts, strict=True), s=8, alpha=0.6, label=c.controller)
+        ax.set(xlabel=_UNITS.get(col, col), ylabel="t_end [time units]")
+        ax.set_title(f"run length against {col} (all runs)", fontsize=9)
+        for ax in axes[:, j]:
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=8)
+    fig.suptitle(f"campaign {summary.name}")
+    fig.savefig(path, dpi=110)
+    return path
 
 
 def plot_summary(rows: Sequence[Mapping[str, str]], summary: CampaignSummary,
@@ -82,20 +115,7 @@ def plot_summary(rows: Sequence[Mapping[str, str]], summary: CampaignSummary,
     fig.suptitle(f"campaign {summary.name}: {summary.runs} runs")
     paths = [out_dir / "kpis.png"]
     fig.savefig(paths[0], dpi=110)
-    axes_cols = sweep_axes(rows)
-    fig, axes = _figure(1, len(axes_cols), (4.6 * len(axes_cols), 3.8))
-    for ax, col in zip(axes.flat, axes_cols, strict=True):
-        for ctrl, (x, rate, _n) in success_curve(rows, col).items():
-            ax.plot(x, 100 * rate, marker="o", label=f"{ctrl}")
-        ax.set_xlabel(col)
-        ax.set_ylabel("success rate [%]")
-        ax.set_ylim(-5, 105)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-    axes[0, 0].set_title("success rate against delta_bar")
-    fig.suptitle(f"campaign {summary.name}")
-    paths.append(out_dir / "success.png")
-    fig.savefig(paths[1], dpi=110)
+    paths.append(_sweep_figure(rows, summary, out_dir / "success.png"))
     return paths
 
 

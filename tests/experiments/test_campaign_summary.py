@@ -57,3 +57,13 @@ def test_plots_are_written(tmp_path):
     assert [p.name for p in paths] == ["kpis.png", "success.png"]
     for p in paths:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_all_diverged_campaign_still_summarises_and_plots(tmp_path):
+    rows = [_row("a", "diverged", "0.1", "9.0", str(t)) for t in (1.0, 2.0, 8.0)]
+    s = summarize(rows, "t")
+    (a,) = s.controllers
+    assert (a.ok, a.diverged, a.success_rate) == (0, 3, 0.0)
+    assert a.kpis["e_rms_time"] == {"n": 0} and a.t_end["median"] == 2.0
+    assert "-" in s.table().splitlines()[1]
+    assert all(p.stat().st_size > 0 for p in plot_summary(rows, s, tmp_path))
