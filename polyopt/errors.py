@@ -13,6 +13,7 @@ __all__ = [
     "SolverError",
     "IntegrationError",
     "CacheError",
+    "CacheWarning",
 ]
 
 
@@ -62,3 +63,7 @@ class CacheError(PolyoptError, OSError):
 
 class PolynomialInputError(PolyoptError, ValueError):
     """An expression or constraint is not a polynomial in the declared variables."""
+
+
+class CacheWarning(UserWarning):
+    """A disk-cache entry was stale or corrupt and has been rebuilt (never silently used)."""

@@ -1,1 +1,48 @@
-"""polyopt.symbolic (see ../shared/DESIGN.md)."""
+"""Symbolic layer (SymPy only): Lie-series sampled-data maps and polynomial truncations.
+
+See ``../shared/DESIGN.md``.  Generic in the vector field: any ``f(q, params) + B u``.
+
+Maps
+    :func:`lie_derivative`, :func:`lie_terms`, :func:`single_rate_map` (paper eq. Fd),
+    :func:`multirate_map` (eq. mr_sd_model), :func:`mr_design_model` (f^delta, g^delta),
+    :class:`SampledMap`, :class:`MapSpec` (a map described by its inputs, derived lazily).
+Polynomials
+    :func:`taylor_expand`, :func:`truncate`, :func:`polynomial_map`, :func:`compose_maps`,
+    :class:`PolyMap`, :class:`Horizon`.
+Inspection
+    :func:`to_text`, :func:`to_latex`, :func:`term_count`, :func:`degrees`,
+    :func:`map_stats`, :func:`sampled_relative_degree`.
+"""
+
+from ._inspect import (
+    MapStats as MapStats,
+    RelativeDegree as RelativeDegree,
+    degrees as degrees,
+    map_stats as map_stats,
+    op_count as op_count,
+    sampled_relative_degree as sampled_relative_degree,
+    term_count as term_count,
+    to_latex as to_latex,
+    to_text as to_text,
+)
+from ._lie import (
+    DELTA as DELTA,
+    lie_derivative as lie_derivative,
+    lie_terms as lie_terms,
+    single_rate_map as single_rate_map,
+)
+from ._maps import MAP_KINDS as MAP_KINDS, SampledMap as SampledMap
+from ._multirate import (
+    MRDesignModel as MRDesignModel,
+    mr_design_model as mr_design_model,
+    multirate_map as multirate_map,
+    sub_instant_symbols as sub_instant_symbols,
+)
+from ._polylie import Horizon as Horizon, compose_maps as compose_maps, polynomial_map as polynomial_map
+from ._polymap import PolyMap as PolyMap
+from ._spec import MapSpec as MapSpec, fingerprint as fingerprint
+from ._taylor import (
+    deviation_symbols as deviation_symbols,
+    taylor_expand as taylor_expand,
+    truncate as truncate,
+)

@@ -1,0 +1,95 @@
+"""Compiled MR design model: ``f^delta(q, xi1, xi2)`` and ``g^delta(q, xi1, xi2)``."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from polyopt.errors import SettingsError
+from polyopt.symbolic import MapSpec, fingerprint
+
+from ._cache import resolve_cache
+from ._compile import CompiledFunction, build_payload, function_from_payload
+from ._maps import CompiledMap, _check_delta, compile_spec, load_or_build
+
+__all__ = ["CompiledDesignModel", "compile_design_model"]
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledDesignModel:
+    """The MR design model ``q(k+1) = q + (delta/2)(f^delta + g^delta U)``, compiled.
+
+    Attributes
+    ----------
+    f_delta : CompiledFunction
+        ``f^delta(q[, xi1, xi2])``, shape ``(..., n)``.
+    g_delta : CompiledFunction
+        ``g^delta(q[, xi1, xi2])``, shape ``(..., n, 2m)``.
+    map : CompiledMap
+        The whole design map in ``(q[, xi1, xi2], U)`` with ``dF/dq``, ``dF/dU``.
+    det : str
+        ``det g^delta`` as text (``delta**3/8`` for the RTBP).
+    invertible : bool
+    delta : float
+    names : tuple of str
+        Argument groups of ``f_delta`` and ``g_delta``.
+    """
+
+    f_delta: CompiledFunction = field(repr=False)
+    g_delta: CompiledFunction = field(repr=False)
+    map: CompiledMap = field(repr=False)
+    det: str = ""
+    invertible: bool = False
+    delta: float = 0.0
+    names: tuple = ()
+
+
+def compile_design_model(spec: MapSpec, *, delta: float, cache=True) -> CompiledDesignModel:
+    """Compile ``f^delta`` and ``g^delta`` of a ``MapSpec(kind="mr-design", ...)``.
+
+    Parameters
+    ----------
+    spec : MapSpec
+        kind "mr-design"; ``field`` is ``f(q, xi) + B u``.
+    delta : float
+        The sampling period (the MR sub-period is ``delta/2``).
+    cache : bool, path or DiskCache
+
+    Raises
+    ------
+    SettingsError
+        If the spec is not of kind "mr-design" or ``g^delta`` is singular.
+    """
+    if not isinstance(spec, MapSpec) or spec.kind != "mr-design":
+        raise SettingsError(f"`spec` must be a MapSpec of kind 'mr-design', got {spec!r}.")
+    delta = _check_delta(delta)
+    if delta is None:
+        raise SettingsError("`delta` must be a finite number > 0, got None.")
+    store = resolve_cache(cache)
+    mp = compile_spec(spec, delta=delta, jacobians=None, cache=store)
+    key = fingerprint({"what": "design_parts", "spec": spec.fingerprint(), "delta": delta})
+    groups = [g for n, g in _groups(spec)]
+    payload, _ = load_or_build(store, key, lambda: _build(spec, delta, groups))
+    n = len(spec.state)
+    f_fn = function_from_payload(payload["f"], "f_delta", groups, (n,), ())
+    g_fn = function_from_payload(payload["g"], "g_delta", groups, (n, 2 * len(spec.controls)), ())
+    return CompiledDesignModel(f_fn, g_fn, mp, payload["det"], payload["invertible"], delta,
+                               tuple(n for n, _ in _groups(spec)))
+
+
+def _groups(spec: MapSpec) -> tuple:
+    from ._maps import spec_groups
+
+    return tuple((n, g) for n, g in spec_groups(spec) if n != "U")
+
+
+def _build(spec: MapSpec, delta: float, groups) -> dict:
+    t0 = time.perf_counter()
+    model = spec.design_model()
+    sub = {spec.delta: sp.Float(delta)}
+    f = build_payload(list(model.f_delta.xreplace(sub)), groups, ())
+    g = build_payload(list(model.g_delta.xreplace(sub)), groups, ())
+    return {"f": f, "g": g, "det": str(model.det), "invertible": bool(model.invertible),
+            "compile_s": time.perf_counter() - t0}

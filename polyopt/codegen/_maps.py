@@ -1,0 +1,271 @@
+"""Compiled sampled-data maps with Jacobians, derived lazily through the disk cache."""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from polyopt.errors import CacheError, CacheWarning, SettingsError
+from polyopt.symbolic import MapSpec, SampledMap, fingerprint, map_stats
+
+from ._cache import resolve_cache
+from ._compile import CompiledFunction, build_payload, function_from_payload
+
+__all__ = ["CompiledMap", "compile_map", "compile_spec", "spec_groups", "load_or_build"]
+
+
+@dataclass(frozen=True, eq=False)
+class CompiledMap:
+    """A compiled map ``q(k+1) = F(args)`` and its Jacobians, batched.
+
+    Call with one array per argument group in :attr:`names` order (``(..., n_g)``);
+    a trailing ``delta`` argument is present when the map was compiled without a
+    fixed sampling period.
+
+    Attributes
+    ----------
+    kind : str
+        "single-rate", "multi-rate", "mr-design", ...
+    names : tuple of str
+        Argument groups, e.g. ``("q", "u")`` or ``("q", "xi1", "xi2", "U")``.
+    jacobian_names : tuple of str
+        Groups of :meth:`jacobians` (e.g. ``("q", "u")``: ``dF/dq``, ``dF/du``).
+    delta : float or None
+        The fixed sampling period, or None if ``delta`` is an argument.
+    order : int or None
+        Lie-series order ``p``.
+    cache_hit : bool
+        Loaded from the disk cache (no derivation, no code generation).
+    derive_s, compile_s : float
+        Seconds spent deriving the map and generating + byte-compiling its code
+        (0 for a cache hit); ``load_s`` is the total time of the call that built it.
+    stats : dict
+        ``terms`` (per component), ``ops`` (expression DAG), ``lines`` (generated).
+    key : str or None
+        The cache key.
+    """
+
+    kind: str
+    names: tuple
+    function: CompiledFunction = field(repr=False)
+    jacobian_names: tuple = ()
+    delta: float | None = None
+    order: int | None = None
+    cache_hit: bool = False
+    derive_s: float = 0.0
+    compile_s: float = 0.0
+    load_s: float = 0.0
+    stats: dict = field(default_factory=dict)
+    key: str | None = None
+
+    def __call__(self, *args):
+        """``F(args)``, shape ``(..., n)``."""
+        return self.function(*args)
+
+    def value_and_jacobians(self, *args):
+        """``F`` and a dict ``{name: dF/d(name)}`` (each ``(..., n, n_name)``)."""
+        value, jacs = self.function.value_and_jacobians(*args)
+        return value, dict(zip(self.jacobian_names, jacs))
+
+    def jacobians(self, *args) -> dict:
+        """``{name: dF/d(name)}`` for :attr:`jacobian_names`."""
+        return self.value_and_jacobians(*args)[1]
+
+    def jacobian(self, *args, wrt: str):
+        """One Jacobian ``dF/d(wrt)``."""
+        if wrt not in self.jacobian_names:
+            raise SettingsError(
+                f"`wrt` must be one of the compiled Jacobians {list(self.jacobian_names)}, "
+                f"got {wrt!r}."
+            )
+        return self.jacobians(*args)[wrt]
+
+
+def _check_delta(delta):
+    if delta is None:
+        return None
+    if isinstance(delta, bool) or not isinstance(delta, (int, float)) or not math.isfinite(delta) \
+            or delta <= 0:
+        raise SettingsError(f"`delta` must be a finite number > 0 or None, got {delta!r}.")
+    return float(delta)
+
+
+def _jacobian_names(names: tuple, jacobians) -> tuple:
+    if jacobians is None:
+        ctrl = [n for n in names if n in ("u", "U")]
+        return (names[0],) + tuple(ctrl)
+    if isinstance(jacobians, str):
+        jacobians = (jacobians,)
+    jacobians = tuple(jacobians)
+    bad = [j for j in jacobians if j not in names]
+    if bad:
+        raise SettingsError(f"`jacobians` must name argument groups {list(names)}, got {bad}.")
+    return jacobians
+
+
+def spec_groups(spec: MapSpec) -> tuple:
+    """The argument groups ``spec.derive()`` will have, without deriving."""
+    from polyopt.symbolic import sub_instant_symbols
+
+    groups = [("q", spec.state)]
+    if spec.kind == "single-rate":
+        if spec.time is not None:
+            groups.append(("t", (spec.time,)))
+        if spec.params:
+            groups.append(("xi", spec.params))
+        if spec.controls:
+            groups.append(("u", spec.controls))
+        return tuple(groups)
+    if spec.time is not None:
+        groups.append(("t", (spec.time,)))
+    if spec.params:
+        groups += [("xi1", sub_instant_symbols(spec.params, 1)),
+                   ("xi2", sub_instant_symbols(spec.params, 2))]
+    U = sub_instant_symbols(spec.controls, 1) + sub_instant_symbols(spec.controls, 2)
+    return tuple(groups) + (("U", U),)
+
+
+def _build(mp: SampledMap, delta, jac_names, cse: bool):
+    if delta is not None and mp.delta is not None:
+        mp = mp.with_delta(sp.Float(delta))
+    expr = mp.expr
+    groups = [g for _, g in mp.groups]
+    names = mp.names
+    if delta is None and mp.delta is not None:
+        groups.append((mp.delta,))
+        names = names + ("delta",)
+    jac = tuple(names.index(j) for j in jac_names)
+    payload = build_payload(list(expr), groups, jac, cse=cse, bindings=mp.bindings)
+    return payload, groups, names, jac
+
+
+def _compiled(payload, kind, names, groups, jac_names, delta, order, hit, t_start, key,
+              name) -> CompiledMap:
+    jac = tuple(names.index(j) for j in jac_names)
+    fn = function_from_payload(payload, name, groups, (len(groups[0]),), jac)
+    return CompiledMap(kind, tuple(names), fn, tuple(jac_names), delta, order, hit,
+                       0.0 if hit else payload.get("derive_s", 0.0),
+                       0.0 if hit else payload.get("compile_s", 0.0),
+                       time.perf_counter() - t_start, dict(payload.get("stats", {})), key)
+
+
+def load_or_build(store, key: str, build):
+    """``(payload, hit)``: the cached payload under ``key`` or ``build()`` stored there."""
+    payload = _load(store, key)
+    if payload is not None:
+        return payload, True
+    payload = build()
+    if store is not None:
+        store.store(key, payload)
+    return payload, False
+
+
+def _load(store, key):
+    if store is None:
+        return None
+    payload = store.load(key)
+    if payload is None:
+        return None
+    try:
+        from ._loader import build_namespace, unpack_program
+
+        parts = [payload] if "code" in payload else [v for v in payload.values()
+                                                     if isinstance(v, dict) and "code" in v]
+        if not parts:
+            raise CacheError("the entry holds no generated code")
+        for part in parts:
+            build_namespace(unpack_program(part), "check")
+    except (CacheError, SyntaxError, ValueError, TypeError) as exc:
+        warnings.warn(f"polyopt cache entry {store.path(key)} does not load ({exc}); "
+                      "rebuilding it.", CacheWarning, stacklevel=3)
+        return None
+    return payload
+
+
+def compile_map(mp: SampledMap, *, delta: float | None = None, jacobians=None, cse: bool = True,
+                cache=True, name: str | None = None) -> CompiledMap:
+    """Compile a derived :class:`SampledMap` (value and Jacobians).
+
+    Parameters
+    ----------
+    mp : SampledMap
+    delta : float, optional
+        Fix the sampling period (else ``delta`` is a trailing scalar argument).
+    jacobians : sequence of str, optional
+        Groups to differentiate with respect to; default the state and the controls
+        (``("q", "u")`` or ``("q", "U")``); ``()`` for none.
+    cse : bool
+        Common-subexpression elimination.
+    cache : bool, path or DiskCache
+        Disk cache (keyed by a fingerprint of the map and the options).
+    name : str, optional
+        Used in messages.
+    """
+    if not isinstance(mp, SampledMap):
+        raise SettingsError(f"`mp` must be a SampledMap, got {type(mp).__name__}.")
+    t0 = time.perf_counter()
+    delta = _check_delta(delta)
+    names = mp.names + (("delta",) if delta is None and mp.delta is not None else ())
+    jac_names = _jacobian_names(names, jacobians)
+    store = resolve_cache(cache)
+    key = fingerprint({"what": "compile_map", "expr": mp.expr, "groups": [list(g) for _, g in
+                       mp.groups], "names": list(mp.names), "delta_sym": mp.delta,
+                       "bindings": [list(b) for b in mp.bindings],
+                       "delta": delta, "jac": list(jac_names), "cse": cse})
+    groups = [g for _, g in mp.groups] + ([(mp.delta,)] if "delta" in names else [])
+    payload = _load(store, key)
+    hit = payload is not None
+    if not hit:
+        tc = time.perf_counter()
+        payload, groups, names, _ = _build(mp, delta, jac_names, cse)
+        payload["compile_s"] = time.perf_counter() - tc
+        payload["stats"] = _stats(mp, payload)
+        if store is not None:
+            store.store(key, payload)
+    return _compiled(payload, mp.kind, names, groups, jac_names, delta, mp.order, hit, t0, key,
+                     name or mp.kind)
+
+
+def compile_spec(spec: MapSpec, *, delta: float | None = None, jacobians=None, cse: bool = True,
+                 cache=True, name: str | None = None) -> CompiledMap:
+    """Derive (on a cache miss only) and compile the map a :class:`MapSpec` describes.
+
+    The cache key is the spec's fingerprint plus the options, so a warm load neither
+    derives nor generates code.  Parameters as for :func:`compile_map`.
+    """
+    if not isinstance(spec, MapSpec):
+        raise SettingsError(f"`spec` must be a MapSpec, got {type(spec).__name__}.")
+    t0 = time.perf_counter()
+    delta = _check_delta(delta)
+    sgroups = spec_groups(spec)
+    names = tuple(n for n, _ in sgroups) + (("delta",) if delta is None else ())
+    jac_names = _jacobian_names(names, jacobians)
+    store = resolve_cache(cache)
+    key = fingerprint({"what": "compile_spec", "spec": spec.fingerprint(), "delta": delta,
+                       "jac": list(jac_names), "cse": cse})
+    groups = [g for _, g in sgroups] + ([(spec.delta,)] if delta is None else [])
+    payload = _load(store, key)
+    hit = payload is not None
+    if not hit:
+        td = time.perf_counter()
+        mp = spec.derive()
+        derive_s = time.perf_counter() - td
+        if mp.names != names[:len(mp.names)]:
+            raise SettingsError(f"internal: derived groups {mp.names} differ from {names}.")
+        tc = time.perf_counter()
+        payload, groups, names, _ = _build(mp, delta, jac_names, cse)
+        payload.update(derive_s=derive_s, compile_s=time.perf_counter() - tc,
+                       stats=_stats(mp, payload))
+        if store is not None:
+            store.store(key, payload)
+    return _compiled(payload, spec.kind, names, groups, jac_names, delta, spec.order, hit, t0,
+                     key, name or spec.kind)
+
+
+def _stats(mp: SampledMap, payload: dict) -> dict:
+    st = map_stats(mp)
+    return {"terms": list(st.terms), "ops": st.ops, "lines": payload.get("n_lines", 0)}

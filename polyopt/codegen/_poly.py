@@ -1,0 +1,204 @@
+"""Polynomial maps as coefficient arrays: an exponent matrix plus coefficients.
+
+For the SOS layer and PolyNMPC: a vector polynomial ``p(x; theta)`` in decision
+variables ``x`` (e.g. the stacked controls ``U``) whose coefficients depend on
+parameters ``theta`` (e.g. the measured state ``q(k)``), stored as a fixed exponent
+matrix ``E`` (``n_terms x n_x``) and a compiled function ``theta -> C(theta)``
+(``n_out x n_terms``), so ``p(x; theta) = C(theta) @ x**E``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from polyopt.errors import SettingsError
+from polyopt.symbolic import Horizon, PolyMap, SampledMap
+
+from ._compile import compile_function
+
+__all__ = ["PolynomialMap", "polynomial_coefficients", "monomials"]
+
+
+def monomials(x: np.ndarray, exponents: np.ndarray) -> np.ndarray:
+    """``prod_j x_j**E_ij`` for each row ``i`` of ``E``: shape ``(..., n_terms)``."""
+    x = np.asarray(x, dtype=float)
+    if exponents.shape[1] == 0:
+        return np.ones(x.shape[:-1] + (exponents.shape[0],))
+    top = int(exponents.max(initial=0))
+    powers = [np.ones_like(x)]
+    for _ in range(top):
+        powers.append(powers[-1] * x)
+    pw = np.stack(powers, axis=-1)                      # (..., n_x, top+1)
+    cols = [pw[..., j, exponents[:, j]] for j in range(exponents.shape[1])]
+    return np.prod(np.stack(cols, axis=-1), axis=-1)
+
+
+@dataclass(frozen=True, eq=False)
+class PolynomialMap:
+    """``p(x; theta) = C(theta) @ monomials(x, E)`` (+ a constant offset).
+
+    Attributes
+    ----------
+    variables : tuple of str
+        Decision variables ``x`` (columns of :attr:`exponents`).
+    params : tuple of str
+        Parameters ``theta`` of :meth:`coefficients` (call order).
+    exponents : ndarray (n_terms, n_x) of int
+        The fixed exponent matrix ``E``.
+    n_out : int
+        Number of components.
+    param_origin : ndarray (n_theta,)
+        Subtracted from ``theta`` first (a map in deviations from ``q*`` takes ``q``).
+    offset : ndarray (n_out,)
+        Added to the constant term (``q(k+i) = q* + dq(k+i)``).
+    """
+
+    variables: tuple
+    params: tuple
+    exponents: np.ndarray
+    n_out: int
+    _coeff: Any = field(repr=False)
+    param_origin: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self) -> None:
+        if self.exponents.ndim != 2 or self.exponents.shape[1] != len(self.variables):
+            raise SettingsError(
+                f"`exponents` must have shape (n_terms, {len(self.variables)}), "
+                f"got {self.exponents.shape}."
+            )
+
+    @property
+    def n_terms(self) -> int:
+        return int(self.exponents.shape[0])
+
+    def coefficients(self, params=None) -> np.ndarray:
+        """``C(theta)``: shape ``(..., n_out, n_terms)``."""
+        if self.params:
+            if params is None:
+                raise SettingsError(f"`params` must be given: the coefficients depend on "
+                                    f"{list(self.params)}.")
+            th = np.asarray(params, dtype=float)
+            if th.shape[-1:] != (len(self.params),):
+                raise SettingsError(
+                    f"`params` must have shape (..., {len(self.params)}), got {th.shape}."
+                )
+            if self.param_origin.size:
+                th = th - self.param_origin
+            c = self._coeff(th)
+        else:
+            c = self._coeff(None)
+        if self.offset.size:
+            zero = np.flatnonzero(~self.exponents.any(axis=1))
+            c = np.array(c, copy=True)
+            c[..., :, zero[0]] += self.offset
+        return c
+
+    def __call__(self, x, params=None) -> np.ndarray:
+        """``p(x; theta)``: shape ``(..., n_out)``."""
+        x = np.asarray(x, dtype=float)
+        if x.shape[-1:] != (len(self.variables),):
+            raise SettingsError(f"`x` must have shape (..., {len(self.variables)}), got {x.shape}.")
+        m = monomials(x, self.exponents)
+        return np.einsum("...ot,...t->...o", self.coefficients(params), m)
+
+
+class _MatmulCoefficients:
+    """``C(theta) = (monomials(theta, E_theta) @ M.T)`` reshaped to ``(n_out, n_terms)``."""
+
+    def __init__(self, M: np.ndarray, e_theta: np.ndarray, n_out: int, n_terms: int):
+        self.M, self.e_theta, self.shape = M, e_theta, (n_out, n_terms)
+
+    def __call__(self, theta):
+        if theta is None:
+            return (self.M[:, 0]).reshape(self.shape)
+        m = monomials(theta, self.e_theta)
+        return (m @ self.M.T).reshape(m.shape[:-1] + self.shape)
+
+
+def polynomial_coefficients(obj, variables, params=(), *, name: str = "poly",
+                            cache=False) -> PolynomialMap:
+    """The coefficient-array form of a polynomial map.
+
+    Parameters
+    ----------
+    obj : PolyMap, Horizon, SampledMap or Matrix
+        A :class:`~polyopt.symbolic.Horizon` gives all predicted states stacked.
+    variables : sequence of Symbol
+        Decision variables (e.g. ``Horizon.U``).
+    params : sequence of Symbol
+        Parameters the coefficients depend on, in call order (for a PolyMap in
+        deviations, the deviation generators or their original coordinates).
+    cache : bool, path or DiskCache
+        For coefficients that are SymPy expressions (compiled with the cache).
+
+    Raises
+    ------
+    SettingsError
+        If a generator or coefficient symbol is neither a variable nor a parameter.
+    """
+    variables = tuple(variables)
+    params = tuple(params)
+    if isinstance(obj, Horizon):
+        obj = obj.stacked
+    if isinstance(obj, PolyMap):
+        return _from_polymap(obj, variables, params, name, cache)
+    mat = obj.expr if isinstance(obj, SampledMap) else sp.Matrix(obj)
+    return _from_exprs(mat, variables, params, name, cache)
+
+
+def _from_polymap(pm: PolyMap, variables, params, name, cache) -> PolynomialMap:
+    vi = [pm.index(v) for v in variables]
+    pi = [pm.index(p) for p in params]
+    rest = [str(pm.variables[i]) for i in range(len(pm.variables)) if i not in vi + pi]
+    if rest:
+        raise SettingsError(f"generators {rest} are neither in `variables` nor in `params`.")
+    if pm.coefficient_symbols():
+        return _from_exprs(pm.as_matrix(), tuple(pm.variables[i] for i in vi),
+                           tuple(pm.variables[i] for i in pi), name, cache)
+    dec = sorted({tuple(k[i] for i in vi) for c in pm.components for k in c})
+    dec = sorted(set(dec) | {(0,) * len(vi)}, key=lambda e: (sum(e), e))
+    par = sorted({tuple(k[i] for i in pi) for c in pm.components for k in c} | {(0,) * len(pi)},
+                 key=lambda e: (sum(e), e))
+    drow = {e: r for r, e in enumerate(dec)}
+    pcol = {e: c for c, e in enumerate(par)}
+    M = np.zeros((len(pm) * len(dec), len(par)))
+    for o, comp in enumerate(pm.components):
+        for k, c in comp.items():
+            M[o * len(dec) + drow[tuple(k[i] for i in vi)], pcol[tuple(k[i] for i in pi)]] += c
+    # a parameter given by its original coordinate (x, not dx) is shifted by the point
+    origins = {orig: pt for _, orig, pt in pm.origin}
+    porig = np.array([origins.get(p, 0.0) for p in params])
+    coeff = _MatmulCoefficients(M, np.array(par, dtype=int).reshape(len(par), len(pi)),
+                                len(pm), len(dec))
+    return PolynomialMap(tuple(str(v) for v in variables), tuple(str(p) for p in params),
+                         np.array(dec, dtype=int).reshape(len(dec), len(vi)), len(pm), coeff,
+                         porig if pi else np.zeros(0), np.array(pm.offset, dtype=float))
+
+
+def _from_exprs(mat: sp.Matrix, variables, params, name, cache) -> PolynomialMap:
+    terms = []
+    for e in mat:
+        try:
+            terms.append(sp.Poly(sp.expand(e), *variables).terms() if variables else [((), e)])
+        except sp.PolynomialError as exc:
+            raise SettingsError(f"`obj` is not polynomial in `variables`: {exc}") from None
+    dec = sorted({m for t in terms for m, _ in t} | {(0,) * len(variables)},
+                 key=lambda e: (sum(e), e))
+    drow = {e: r for r, e in enumerate(dec)}
+    C = sp.zeros(len(terms), len(dec))
+    for o, t in enumerate(terms):
+        for m, c in t:
+            C[o, drow[m]] += c
+    extra = sorted(map(str, set().union(*[c.free_symbols for c in C]) - set(params)))
+    if extra:
+        raise SettingsError(f"coefficients depend on {extra}, which are not in `params`.")
+    fn = compile_function(C, [params] if params else [], name=name, cache=cache)
+    coeff = (lambda th: fn(th)) if params else (lambda th: fn())
+    return PolynomialMap(tuple(str(v) for v in variables), tuple(str(p) for p in params),
+                         np.array(dec, dtype=int).reshape(len(dec), len(variables)),
+                         len(terms), coeff)
