@@ -76,6 +76,24 @@ def monomial_abs_max(exps: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.nda
     return np.prod(pw, axis=1)
 
 
+#: Rounds of alternating projection (equations, PSD) before the residual is bounded.
+PROJECTION_ROUNDS = 3
+
+
+def _clip_psd(relax, zc: np.ndarray) -> float:
+    """Replace each PSD block of ``zc`` (in place) by its PSD part; the smallest eigenvalue before."""
+    min_eig = np.inf
+    for blk in relax.blocks:
+        if blk.kind == "equality":
+            continue
+        sl = slice(blk.start, blk.start + blk.nrows)
+        w, V = np.linalg.eigh(svec_to_mat(zc[sl], blk.size))
+        min_eig = min(min_eig, float(w[0]))
+        if w[0] < 0:
+            zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
+    return min_eig
+
+
 def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, float, float]:
     """Safe bound, smallest Gram eigenvalue and largest residual.
 
@@ -90,16 +108,16 @@ def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, fl
         Variable bounds of the feasible set.
     """
     zc = np.array(z, dtype=float)
-    min_eig = np.inf
-    for blk in relax.blocks:
-        if blk.kind == "equality":
-            continue
-        sl = slice(blk.start, blk.start + blk.nrows)
-        Z = svec_to_mat(zc[sl], blk.size)
-        w, V = np.linalg.eigh(Z)
-        min_eig = min(min_eig, float(w[0]))
-        if w[0] < 0:
-            zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
+    min_eig = _clip_psd(relax, zc)
+    if box is not None:
+        # Alternate projections: coefficient equations, then the PSD cones; the
+        # safe bound stays valid whatever z is, this only makes it tighter.
+        for _ in range(PROJECTION_ROUNDS):
+            try:
+                zc = relax.correct_dual(zc, f_full)
+            except RuntimeError:  # singular normal matrix: keep the clipped dual
+                break
+            _clip_psd(relax, zc)
     r = f_full - relax.phi.T @ zc
     resid = float(np.max(np.abs(r[1:]))) if r.size > 1 else 0.0
     if box is None:

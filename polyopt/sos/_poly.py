@@ -249,13 +249,31 @@ class Polynomial:
         return Polynomial(exp, self._coef[keep] * k[keep], self.nvars)
 
     def gradient(self, x) -> np.ndarray:
-        """Gradient at one point (shape (n,)) or a batch (shape (N, n))."""
+        """Gradient at one point (shape (n,)) or a batch (shape (N, n)).
+
+        All partial derivatives share one table of monomial values: the
+        derivative supports are merged once and cached as a dense (n, k) map.
+        """
         if self._grad is None:
-            self._grad = [self.diff(i) for i in range(self.nvars)]
+            self._grad = self._gradient_map()
+        exps, D = self._grad
         x = np.asarray(x, dtype=float)
-        cols = [g(np.atleast_2d(x)) for g in self._grad]
-        out = np.stack(cols, axis=-1) if cols else np.zeros((np.atleast_2d(x).shape[0], 0))
+        X = np.atleast_2d(x)
+        out = monomial_values(exps, X) @ D.T
         return out[0] if x.ndim == 1 else out
+
+    def _gradient_map(self):
+        from ._monomials import MonomialIndex, unique_rows
+
+        parts = [self.diff(i) for i in range(self.nvars)]
+        rows = [p.exponents for p in parts if p.nterms]
+        exps = unique_rows(np.vstack(rows)) if rows else np.zeros((1, self.nvars), dtype=np.int64)
+        index = MonomialIndex(exps)
+        D = np.zeros((self.nvars, exps.shape[0]))
+        for i, p in enumerate(parts):
+            if p.nterms:
+                D[i, index.lookup(p.exponents)] = p.coefficients
+        return exps, D
 
     # ------------------------------------------------------------- embedding
     def embed(self, nvars: int, positions: Sequence[int]) -> Polynomial:
@@ -268,19 +286,18 @@ class Polynomial:
 def monomial_values(exponents: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Values of monomials ``x^e`` at points ``X``: shape (N, m).
 
-    Uses one power table per variable, so the cost is O(N m n) multiplications
-    whatever the degree.
+    Uses one power table per variable that occurs, so the cost is
+    O(N m k) multiplications for k occurring variables, whatever the degree.
     """
     N, n = X.shape
     m = exponents.shape[0]
     out = np.ones((N, m))
-    if m == 0:
+    if m == 0 or exponents.size == 0:
         return out
-    top = int(exponents.max()) if exponents.size else 0
-    for i in range(n):
-        col = exponents[:, i]
-        if not col.any():
-            continue
-        pw = X[:, i : i + 1] ** np.arange(top + 1)[None, :]
-        out *= pw[:, col]
+    top = int(exponents.max())
+    used = np.flatnonzero(exponents.any(axis=0))
+    ks = np.arange(top + 1)
+    for i in used:
+        pw = X[:, i : i + 1] ** ks[None, :]
+        out *= pw[:, exponents[:, i]]
     return out

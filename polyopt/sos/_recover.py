@@ -7,6 +7,12 @@ import numpy as np
 from ._extract import _flat_order, hl_atoms, join_atoms, moment_matrix, polish, violation
 
 
+#: At most this many joined atoms (lowest objective first) are polished and checked.
+MAX_ATOMS = 16
+#: Fallback start points polished (best projected objective first).
+MAX_POLISH = 4
+
+
 def _clique_degrees(relax, ineqs, eqs):
     dk = [1] * len(relax.cliques)
     for blk in relax.blocks:
@@ -62,16 +68,17 @@ def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts):
         flat = flat and A is not None
         atoms.append(A)
     if flat:
-        cands = join_atoms(relax.nvars, relax.cliques, atoms)
+        cands = sorted(join_atoms(relax.nvars, relax.cliques, atoms), key=f)[:MAX_ATOMS]
         if opts.polish:
             cands = [polish(x, f, ineqs, eqs, box, box_only) for x in cands]
         good = _accept(cands, f, ineqs, eqs, bound, opts)
         if good:
             return good, ranks, True, "flat"
     starts = _fallback_starts(relax, y_full, relax.nvars)
-    if opts.polish:
-        starts = [polish(x, f, ineqs, eqs, box, box_only) for x in starts]
-    elif box is not None:
+    if box is not None:
         starts = [np.clip(x, box[0], box[1]) for x in starts]
     starts.sort(key=lambda x: (violation(x, ineqs, eqs) > opts.feas_tol, f(x)))
+    if opts.polish:
+        starts = [polish(x, f, ineqs, eqs, box, box_only) for x in starts[:MAX_POLISH]]
+        starts.sort(key=lambda x: (violation(x, ineqs, eqs) > opts.feas_tol, f(x)))
     return [starts[0]], ranks, False, "fallback"

@@ -62,6 +62,7 @@ class Relaxation:
     index: MonomialIndex
     A: sp.csc_matrix = field(init=False)
     b: np.ndarray = field(init=False)
+    _normal_lu: object = field(init=False, default=None, repr=False)
 
     def __post_init__(self):
         self.A = (-self.phi[:, 1:]).tocsc()
@@ -76,6 +77,21 @@ class Relaxation:
         full = np.zeros(self.moments.shape[0])
         np.add.at(full, self.obj_pos, coefficients)
         return full[1:], float(full[0])
+
+    def correct_dual(self, z: np.ndarray, f_full: np.ndarray) -> np.ndarray:
+        """Least-norm change of ``z`` that satisfies the non-constant coefficient equations.
+
+        Solves ``Phi_1^T (z + d) = f_1`` (all monomials but the constant) with
+        ``d = Phi_1 w``, ``(Phi_1^T Phi_1) w = f_1 - Phi_1^T z``; the sparse LU of
+        the normal matrix is computed once per relaxation.
+        """
+        if self._normal_lu is None:
+            from scipy.sparse.linalg import splu
+
+            P1 = self.phi[:, 1:].tocsc()
+            self._normal_lu = (P1, splu((P1.T @ P1).tocsc()))
+        P1, lu = self._normal_lu
+        return z + P1 @ lu.solve(f_full[1:] - P1.T @ z)
 
     def scs_permutation(self) -> np.ndarray:
         """Row permutation from Clarabel's upper-by-column to SCS's lower-by-column order."""

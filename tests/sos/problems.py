@@ -43,14 +43,29 @@ def unit_box(n: int, form: str = "quadratic"):
     return box_constraints(n, -1.0, 1.0, form)
 
 
-def multistart_box_min(f: Polynomial, n: int, starts: int, seed: int, lo=-1.0, hi=1.0) -> tuple[float, np.ndarray]:
-    """Independent reference: best of `starts` L-BFGS-B runs from uniform points in the box."""
+def multistart_box_min(f: Polynomial, n: int, starts: int, seed: int, lo=-1.0, hi=1.0,
+                       iters: int = 400, polish: int = 20) -> tuple[float, np.ndarray]:
+    """Independent reference: multistart local minimisation in the box.
+
+    All `starts` uniform points run projected gradient descent with a per-point
+    adaptive step at once (vectorised); the `polish` best distinct end points are
+    refined with L-BFGS-B. Nothing here uses the SDP.
+    """
     from scipy.optimize import minimize
 
     rng = np.random.default_rng(seed)
+    X = rng.uniform(lo, hi, (starts, n))
+    fx = f(X)
+    step = np.full(starts, 0.05)
+    for _ in range(iters):
+        Xn = np.clip(X - step[:, None] * f.gradient(X), lo, hi)
+        fn = f(Xn)
+        better = fn < fx
+        X[better], fx[better] = Xn[better], fn[better]
+        step = np.where(better, step * 1.5, step * 0.5)
     best, arg = np.inf, None
-    for x0 in rng.uniform(lo, hi, (starts, n)):
-        r = minimize(f, x0, jac=f.gradient, method="L-BFGS-B", bounds=[(lo, hi)] * n,
+    for k in np.argsort(fx)[:polish]:
+        r = minimize(f, X[k], jac=f.gradient, method="L-BFGS-B", bounds=[(lo, hi)] * n,
                      options={"ftol": 1e-15, "gtol": 1e-12})
         if r.fun < best:
             best, arg = float(r.fun), r.x
