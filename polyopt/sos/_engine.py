@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import time
 
 import numpy as np
@@ -17,6 +18,8 @@ from ._solvers import Status, make_runner
 
 #: Solver tolerance at or below which an optimal dual value is reported as the bound.
 ACCURATE_TOL = 1e-7
+#: The safe bound replaces an accurate dual value when it is this close (relative).
+SAFE_SLACK = 1e-6
 
 _INFEASIBLE = (Status.INFEASIBLE, Status.INFEASIBLE_INACCURATE)
 _UNBOUNDED = (Status.UNBOUNDED, Status.UNBOUNDED_INACCURATE)
@@ -37,6 +40,19 @@ _MESSAGES = {
     Status.TIME_LIMIT: "Time limit reached; `bound` is the safe bound if one could be made.",
     Status.NUMERICAL_ERROR: "The solver failed numerically; `bound` is the safe bound if one could be made.",
 }
+
+
+def _small_blas():
+    """Single-threaded BLAS for the many small eigen-decompositions of post-processing.
+
+    Multi-threaded OpenBLAS on small matrices is up to ~20x slower on a busy
+    2-core machine; threadpoolctl is used when installed, otherwise nothing changes.
+    """
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # optional
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 def _box_only(nvars, ineqs, eqs, box):
@@ -73,8 +89,8 @@ class Engine:
         self.box = self._box()
         self.box_only = _box_only(nvars, self.ineqs, self.eqs, self.box)
         t1 = time.perf_counter()
-        q, _ = self.relax.objective_vector(np.asarray(coefficients, dtype=float))
-        self.runner = make_runner(self.relax, q, settings)
+        q, q0 = self.relax.objective_vector(np.asarray(coefficients, dtype=float))
+        self.runner = make_runner(self.relax, q, settings, q0)
         t2 = time.perf_counter()
         self.build_time, self.setup_time = t1 - t0, t2 - t1
 
@@ -100,8 +116,13 @@ class Engine:
         """Solve with objective ``sum_k coefficients[k] x^support[k]``."""
         coefficients = np.asarray(coefficients, dtype=float)
         q, q0 = self.relax.objective_vector(coefficients)
-        raw = self.runner.solve(q)
+        raw = self.runner.solve(q, q0)
         t0 = time.perf_counter()
+        with _small_blas():
+            return self._finish(raw, coefficients, q, q0, t0, extra_times)
+
+    def _finish(self, raw, coefficients, q, q0, t0, extra_times):
+        """Safe bound, extraction, certificate and the result."""
         f = Polynomial(self.support, coefficients, self.nvars)
         f_full = np.concatenate([[q0], q])
         safe, min_eig, resid = self._safe(raw, f_full)
@@ -146,8 +167,8 @@ class Engine:
         return status, bound, success, source, safe
 
     def _slack(self, bound):
-        """Rounding slack for comparing f(x*) with a dual value (100 x the solver tolerance)."""
-        return 100 * self.settings.tol * max(1.0, abs(bound))
+        """Rounding slack for comparing f(x*) with a dual value (10 x the solver tolerance)."""
+        return 10 * self.settings.tol * max(1.0, abs(bound))
 
     def _safe(self, raw, f_full):
         if raw.status in _INFEASIBLE + _UNBOUNDED or not np.all(np.isfinite(raw.z)):
@@ -165,14 +186,20 @@ class Engine:
             return np.inf, False, "none"
         optimal = raw.status == Status.OPTIMAL
         usable = optimal or raw.status == Status.OPTIMAL_INACCURATE
-        mode = self.settings.bound
-        accurate = optimal and self.settings.tol <= ACCURATE_TOL
-        if mode == "dual" and optimal or (mode == "auto" and accurate):
-            return raw.dual_objective + q0, True, "dual"
+        mode, dual = self.settings.bound, raw.dual_objective + q0
+        if mode == "safe":
+            return (safe, usable, "safe") if np.isfinite(safe) else (float("nan"), False, "none")
+        if mode == "dual" and optimal:
+            return dual, True, "dual"
+        if mode == "auto" and optimal and self.settings.tol <= ACCURATE_TOL:
+            # Prefer the rigorous value when it costs at most SAFE_SLACK (relative).
+            if np.isfinite(safe) and dual - safe <= SAFE_SLACK * max(1.0, abs(dual)):
+                return safe, True, "safe"
+            return dual, True, "dual"
         if np.isfinite(safe):
             return safe, usable, "safe"
         if mode == "auto" and optimal:
-            return raw.dual_objective + q0, True, "dual"
+            return dual, True, "dual"
         return float("nan"), False, "none"
 
     def _certificate(self, f, mins, ranks, flat, kind, bound, success, safe, min_eig, resid):

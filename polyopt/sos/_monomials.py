@@ -115,6 +115,22 @@ class MonomialIndex:
         return idx
 
 
+def table_and_positions(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows (the zero row first if present) and each input row's position.
+
+    One integer sort when the rows fit a 64-bit code; graded sort otherwise.
+    """
+    rows = np.ascontiguousarray(rows, dtype=np.int64)
+    n = rows.shape[1]
+    base = int(rows.max()) + 1 if rows.size else 1
+    if n * np.log2(max(base, 2)) < 62:
+        keys = rows @ (base ** np.arange(n, dtype=np.int64))
+        _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+        return rows[first], inverse.reshape(-1)
+    table = unique_rows(rows)
+    return table, MonomialIndex(table).lookup(rows)
+
+
 def unique_rows(rows: np.ndarray) -> np.ndarray:
     """Distinct exponent rows in graded order."""
     rows = np.asarray(rows, dtype=np.int64)

@@ -66,7 +66,7 @@ class CvxpyRunner:
             self._cons.append(cp.reshape(vec, (blk.size, blk.size), order="F") >> 0)
         self._prob = cp.Problem(cp.Minimize(self._q @ self._y), self._cons)
 
-    def solve(self, q=None) -> RawSolution:
+    def solve(self, q=None, q0=0.0) -> RawSolution:
         if q is not None:
             self._q.value = np.asarray(q, float)
         t0 = time.perf_counter()

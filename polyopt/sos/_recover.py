@@ -36,8 +36,14 @@ def _accept(points, f, ineqs, eqs, bound, opts):
     return out
 
 
+def _sign_patterns(k: int, extra: int = 4) -> np.ndarray:
+    """All-plus, all-minus and a few seeded random sign vectors of length k."""
+    rng = np.random.default_rng(k)
+    return np.vstack([np.ones(k), -np.ones(k), rng.choice([-1.0, 1.0], size=(extra, k))])
+
+
 def _fallback_starts(relax, y_full, nvars):
-    """First moments, then sigma points mean +- sqrt(lambda_k) v_k of the moment covariance."""
+    """First moments, corners mean +- sd, and sigma points mean +- sqrt(lambda_k) v_k of the covariance."""
     first = np.eye(nvars, dtype=np.int64)
     idx = relax.index.find(first)
     mean = np.where(idx >= 0, y_full[np.maximum(idx, 0)], 0.0)
@@ -48,6 +54,11 @@ def _fallback_starts(relax, y_full, nvars):
             continue
         cov = M[1:, 1:] - np.outer(M[0, 1:], M[0, 1:])
         w, V = np.linalg.eigh(0.5 * (cov + cov.T))
+        sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+        for signs in _sign_patterns(c.size):  # corners of the one-sigma box (symmetric atoms)
+            x = mean.copy()
+            x[c] = M[0, 1:] + signs * sd
+            starts.append(x)
         for k in np.flatnonzero(w > 1e-9 * max(w[-1], 1e-300))[::-1][:4]:
             for sign in (1.0, -1.0):
                 x = mean.copy()

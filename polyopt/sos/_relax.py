@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ._monomials import MonomialIndex, monomials_up_to, unique_rows
+from ._monomials import MonomialIndex, monomials_up_to, table_and_positions, unique_rows
 from ._newton import newton_basis
 from ._poly import Polynomial
 from ._sparsity import assign_to_clique, correlative_cliques, term_blocks
@@ -237,10 +237,13 @@ def build_relaxation(nvars, obj_exps, ineqs, eqs, order, *, correlative=False, t
         blocks.append(blk)
         start += blk.nrows
     zero = np.zeros((1, nvars), dtype=np.int64)
-    all_exps = np.vstack(exps + [obj_exps, zero])
-    moments = unique_rows(all_exps)
+    entries = np.vstack(exps)
+    moments, pos = table_and_positions(np.vstack([entries, obj_exps, zero]))
+    if np.any(moments[0] != 0):
+        raise RuntimeError("moment table must start with the constant monomial.")
     index = MonomialIndex(moments)
-    cols = index.lookup(np.vstack(exps))
+    cols = pos[: entries.shape[0]]
+    obj_pos = pos[entries.shape[0] : entries.shape[0] + obj_exps.shape[0]]
     phi = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), cols)), shape=(start, moments.shape[0]))
     nzero = sum(b.nrows for b in blocks if b.kind == "equality")
-    return Relaxation(nvars, order, moments, phi, nzero, blocks, cliques, index.lookup(obj_exps), index)
+    return Relaxation(nvars, order, moments, phi, nzero, blocks, cliques, obj_pos, index)

@@ -106,10 +106,15 @@ class Settings:
         Known variable bounds of the feasible set, for the safe bound; by default
         they are read from univariate constraints of degree <= 2.
     bound : {"auto", "dual", "safe"}
-        Which value ``result.bound`` reports. "auto": the solver's dual value after
-        an optimal solve with ``tol <= 1e-7``, else the safe bound (else, for an
-        optimal solve without a box, the dual value). "dual": the dual value when
-        optimal, else the safe bound. "safe": only the safe bound.
+        Which value ``result.bound`` reports. "auto": after an optimal solve with
+        ``tol <= 1e-7`` the safe bound if it is within 1e-6 (relative) of the dual
+        value, else the dual value; after any other solve the safe bound (or, for
+        an optimal solve without a box, the dual value). "dual": the dual value
+        when optimal, else the safe bound. "safe": only the safe bound.
+    form : {"sos", "moment"}
+        Which side Clarabel treats as its primal: the SOS/Gram program (default;
+        reaches full accuracy far more often) or the moment problem. SCS always
+        uses the moment form (its cost vector is what a re-solve changes).
     """
 
     solver: str = "clarabel"
@@ -126,6 +131,7 @@ class Settings:
     gap_tol: float = 1e-6
     box: tuple | None = None
     bound: str = "auto"
+    form: str = "sos"
 
     def __post_init__(self):
         if self.solver not in SOLVERS:
@@ -141,6 +147,8 @@ class Settings:
             raise SettingsError(f"`max_iter` must be an integer >= 1, got {self.max_iter!r}.")
         if not isinstance(self.scs_acceleration, int) or self.scs_acceleration < 0:
             raise SettingsError(f"`scs_acceleration` must be an integer >= 0, got {self.scs_acceleration!r}.")
+        if self.form not in ("sos", "moment"):
+            raise SettingsError(f"`form` must be 'sos' or 'moment', got {self.form!r}.")
         if self.bound not in ("auto", "dual", "safe"):
             raise SettingsError(f"`bound` must be 'auto', 'dual' or 'safe', got {self.bound!r}.")
         if self.box is not None and (not isinstance(self.box, tuple) or len(self.box) != 2):

@@ -113,7 +113,7 @@ class ClarabelRunner:
         self._q = np.array(q, dtype=float)
         self.solver = clarabel.DefaultSolver(P, self._q, relax.A, relax.b, cones, _clarabel_settings(opts))
 
-    def solve(self, q=None) -> RawSolution:
+    def solve(self, q=None, q0=0.0) -> RawSolution:
         if q is not None and not np.array_equal(q, self._q):
             self._q = np.array(q, dtype=float)
             self.solver.update(q=self._q)
@@ -148,7 +148,7 @@ class SCSRunner:
             acceleration_lookback=int(opts.scs_acceleration),
         )
 
-    def solve(self, q=None) -> RawSolution:
+    def solve(self, q=None, q0=0.0) -> RawSolution:
         if q is not None and not np.array_equal(q, self._c):
             self._c = np.array(q, dtype=float)
             self.solver.update(c=self._c)
@@ -164,15 +164,80 @@ class SCSRunner:
         status = SCS_STATUS.get(code, Status.NUMERICAL_ERROR)
         return RawSolution(
             status, str(info["status"]), np.asarray(sol["x"]), np.asarray(sol["y"])[self._inv],
-            np.asarray(sol["s"])[self._inv], float(info["pobj"]), float(-info["dobj"]) * -1.0,
+            np.asarray(sol["s"])[self._inv], float(info["pobj"]), float(info["dobj"]),
             int(info["iter"]), float(info["solve_time"]) / 1e3, wall,
         )
 
 
-def make_runner(relax, q, opts):
-    """The back-end named by ``opts.solver``."""
+# In the SOS form Clarabel's primal is the SOS program itself.
+CLARABEL_SOS_STATUS = {
+    **CLARABEL_STATUS,
+    "PrimalInfeasible": Status.INFEASIBLE,
+    "AlmostPrimalInfeasible": Status.INFEASIBLE_INACCURATE,
+    "DualInfeasible": Status.UNBOUNDED,
+    "AlmostDualInfeasible": Status.UNBOUNDED_INACCURATE,
+}
+
+
+class ClarabelSOSRunner:
+    """Clarabel on the SOS (Gram) form: ``max lambda`` s.t. ``Phi^T z + lambda e_0 = f``, z in K.
+
+    Same data as the moment form, transposed: the Gram entries are the primal
+    variables and the moments come back as duals of the coefficient equations.
+    New coefficients change only ``b``, through Clarabel's data update. On
+    degenerate problems (vertex minimisers, Rosenbrock) Clarabel reaches full
+    accuracy in this form where the moment form often stops at reduced accuracy.
+    """
+
+    def __init__(self, relax, q, q0, opts):
+        import clarabel
+
+        self._relax = relax
+        M, rows = relax.moments.shape[0], relax.phi.shape[0]
+        npsd = rows - relax.nzero
+        e0 = sp.csc_matrix(([1.0], ([0], [0])), shape=(M, 1))
+        A_eq = sp.hstack([e0, relax.phi.T.tocsc()])
+        A_psd = sp.hstack([sp.csc_matrix((npsd, 1 + relax.nzero)), -sp.identity(npsd, format="csc")])
+        A = sp.vstack([A_eq, A_psd]).tocsc()
+        self._M, self._npsd = M, npsd
+        self._b = self._rhs(q, q0)
+        c = np.zeros(rows + 1)
+        c[0] = -1.0
+        cones = [clarabel.ZeroConeT(M)] + [clarabel.PSDTriangleConeT(k) for k in relax.psd_sizes]
+        P = sp.csc_matrix((rows + 1, rows + 1))
+        self.solver = clarabel.DefaultSolver(P, c, A, self._b, cones, _clarabel_settings(opts))
+
+    def _rhs(self, q, q0):
+        return np.concatenate([[float(q0)], np.asarray(q, dtype=float), np.zeros(self._npsd)])
+
+    def solve(self, q=None, q0=0.0) -> RawSolution:
+        if q is not None:
+            b = self._rhs(q, q0)
+            if not np.array_equal(b, self._b):
+                self._b = b
+                self.solver.update(b=b)
+        t0 = time.perf_counter()
+        sol = self.solver.solve()
+        wall = time.perf_counter() - t0
+        raw = str(sol.status)
+        if raw not in CLARABEL_SOS_STATUS:
+            raise SettingsError(f"Clarabel returned an unknown status {raw!r}; update the status map.")
+        x, dual = np.asarray(sol.x), np.asarray(sol.z)
+        y_full = dual[: self._M]
+        y = y_full[1:] / y_full[0] if abs(y_full[0]) > 1e-300 else y_full[1:]
+        qv = self._b[1 : self._M]
+        return RawSolution(
+            CLARABEL_SOS_STATUS[raw], raw, y, x[1:], np.asarray(sol.s), float(qv @ y),
+            float(x[0]) - float(self._b[0]), int(sol.iterations), float(sol.solve_time), wall,
+        )
+
+
+def make_runner(relax, q, opts, q0=0.0):
+    """The back-end named by ``opts.solver`` (and ``opts.form`` for Clarabel)."""
     if opts.solver == "clarabel":
-        return ClarabelRunner(relax, q, opts)
+        if opts.form == "moment":
+            return ClarabelRunner(relax, q, opts)
+        return ClarabelSOSRunner(relax, q, q0, opts)
     if opts.solver == "scs":
         return SCSRunner(relax, q, opts)
     if opts.solver == "mosek":

@@ -60,7 +60,7 @@ def test_disproved_dual_value_is_demoted():
     f = prob.objective
     eng = Engine(1, f.exponents, prob.ineqs, prob.eqs, 2, Sparsity(), Settings(), f.coefficients)
     honest = eng.runner.solve
-    eng.runner.solve = lambda q=None: replace(honest(q), dual_objective=0.5)  # min is 0 (closed form)
+    eng.runner.solve = lambda q=None, q0=0.0: replace(honest(q, q0), dual_objective=0.5)  # min is 0 (closed form)
     res = eng.solve(f.coefficients)
     assert res.status == Status.OPTIMAL_INACCURATE
     assert res.bound_source == "safe" and res.bound <= 0.0
