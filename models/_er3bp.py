@@ -94,6 +94,10 @@ class Er3bpModel:
         """f(q, 0): the circular RTBP field."""
         return self.f.subs(dict(zip(self.xi, [0] * 4)))
 
+    def jacobian_q(self) -> sp.Matrix:
+        """df/dq (6 x 6) in (q, xi)."""
+        return self.f.jacobian(sp.Matrix(self.q))
+
     def field_t(self) -> sp.Matrix:
         """The time-varying field f(q, xi(t)) + B (u + D(t)) in (t, q, u)."""
         sub = dict(zip(self.xi, list(self.xi_t)))

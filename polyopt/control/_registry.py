@@ -24,6 +24,8 @@ __all__ = ["CONTROLLERS", "controller_names", "settings_class", "settings_from_m
 CONTROLLERS: dict[str, tuple[str, str, str]] = {
     "fl": ("polyopt.control._fl", "FLSettings", "FeedbackLinearisation"),
     "regulation": ("polyopt.control._regulation", "RegulationSettings", "Regulation"),
+    "mr-regulation": ("polyopt.control._mr", "MRRegulationSettings", "MRRegulation"),
+    "mr-mpc": ("polyopt.control._mrmpc", "MRMPCSettings", "MRMPC"),
 }
 
 

@@ -1,1 +1,14 @@
-"""polyopt.mpc (see ../shared/DESIGN.md)."""
+"""Optimal control over a prediction horizon (``../shared/DESIGN.md``, mpc).
+
+One problem type, :class:`TrackingOCP`, and solver routes: the local NLP route
+(:func:`solve_nlp`), with the SOS route and real-time iteration alongside.
+"""
+
+from ._maps import CallableMap as CallableMap, DiscreteMap as DiscreteMap, RK4Map as RK4Map
+from ._nlp import (
+    NLP_SOLVERS as NLP_SOLVERS,
+    NLPSettings as NLPSettings,
+    residuals_and_jacobian as residuals_and_jacobian,
+    solve_nlp as solve_nlp,
+)
+from ._ocp import SOLVER_STATUSES as SOLVER_STATUSES, OCPSolution as OCPSolution, TrackingOCP as TrackingOCP

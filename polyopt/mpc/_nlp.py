@@ -1,0 +1,157 @@
+"""The local NLP route: single shooting with exact derivatives.
+
+Two solvers on the same problem:
+
+- ``"lsq"`` (default): scipy ``least_squares`` (trust-region reflective, bounds
+  handled natively).  The cost is a sum of squares, so Gauss-Newton-type steps with
+  the exact residual Jacobian converge in a few iterations.
+- ``"lbfgsb"``: scipy L-BFGS-B on the scalar cost with its exact gradient
+  ``2 J^T r`` -- an independent route used to check the first.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares, minimize
+
+from polyopt.errors import SettingsError
+
+from ._ocp import OCPSolution, TrackingOCP
+
+__all__ = ["NLPSettings", "solve_nlp", "residuals_and_jacobian", "NLP_SOLVERS"]
+
+NLP_SOLVERS = ("lsq", "lbfgsb")
+
+
+@dataclass(frozen=True)
+class NLPSettings:
+    """Settings of the local NLP route.
+
+    Parameters
+    ----------
+    solver : {"lsq", "lbfgsb"}
+    max_iter : int
+        Iteration (function-evaluation for "lsq") budget; reaching it is the
+        status "iteration_limit".
+    tol : float
+        Tolerance on the relative cost decrease and the step.
+    """
+
+    solver: str = "lsq"
+    max_iter: int = 100
+    tol: float = 1e-10
+
+    def __post_init__(self) -> None:
+        if self.solver not in NLP_SOLVERS:
+            raise SettingsError(f"`solver` must be one of {list(NLP_SOLVERS)}, got {self.solver!r}.")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 1:
+            raise SettingsError(f"`max_iter` must be an integer >= 1, got {self.max_iter!r}.")
+        if not (isinstance(self.tol, (int, float)) and 0 < self.tol < 1):
+            raise SettingsError(f"`tol` must be in (0, 1), got {self.tol!r}.")
+
+
+def _sqrt_psd(M: np.ndarray) -> np.ndarray:
+    w, V = np.linalg.eigh(M)
+    return (V * np.sqrt(np.clip(w, 0, None))) @ V.T
+
+
+def residuals_and_jacobian(ocp: TrackingOCP, q0, U, ref, LQ=None, LR=None):
+    """Residual r(U) with cost = ||r||^2 and its exact Jacobian dr/dU.
+
+    Returns
+    -------
+    r : (n_p (n_y + n_u),) ndarray
+    J : (n_p (n_y + n_u), n_p n_u) ndarray
+    X : (n_p, n_x) ndarray
+        Predicted states.
+    """
+    n_p, nx, nu = ocp.n_p, ocp.n_x, ocp.n_u
+    LQ = _sqrt_psd(ocp.Q) if LQ is None else LQ
+    LR = _sqrt_psd(ocp.R) if LR is None else LR
+    U = np.asarray(U, float).reshape(n_p, nu)
+    ref = np.asarray(ref, float).reshape(n_p, -1)
+    ny = ocp.C.shape[0]
+    X = np.empty((n_p, nx))
+    S = np.zeros((n_p, nx, n_p * nu))  # dq_i / dU
+    q = np.asarray(q0, float)
+    prev = np.zeros((nx, n_p * nu))
+    for i in range(n_p):
+        q, A, B = ocp.map.jac(q, U[i])
+        X[i] = q
+        cur = A @ prev
+        cur[:, i * nu:(i + 1) * nu] += B
+        S[i] = cur
+        prev = cur
+    E = X @ ocp.C.T - ref
+    r = np.concatenate([(E @ LQ.T).ravel(), (U @ LR.T).ravel()])
+    Jy = np.einsum("ab,bc,icn->ian", LQ, ocp.C, S).reshape(n_p * ny, n_p * nu)
+    Ju = np.kron(np.eye(n_p), LR)
+    return r, np.vstack([Jy, Ju]), X
+
+
+def _lsq_status(res) -> str:
+    if res.status == 0:
+        return "iteration_limit"
+    if res.status > 0:
+        return "optimal"
+    return "error"
+
+
+def solve_nlp(ocp: TrackingOCP, q0, ref, U0=None, settings: NLPSettings | None = None) -> OCPSolution:
+    """Solve the OCP locally from ``U0`` (zeros by default, clipped into the box).
+
+    A non-finite state or residual gives the status "numerical_error" (never an
+    exception); the returned U is then the clipped initial guess.
+    """
+    s = settings or NLPSettings()
+    n = ocp.n_p * ocp.n_u
+    x0 = ocp.clip(np.zeros(n) if U0 is None else U0).ravel()
+    # least_squares needs a strictly interior start when a bound is finite
+    span = ocp.ub - ocp.lb
+    eps = np.where(np.isfinite(span), 1e-12 * np.maximum(span, 1.0), 0.0)
+    x0 = np.clip(x0.reshape(ocp.n_p, ocp.n_u), ocp.lb + eps, ocp.ub - eps).ravel()
+    LQ, LR = _sqrt_psd(ocp.Q), _sqrt_psd(ocp.R)
+    cache = {}
+
+    def rj(x):
+        key = x.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = residuals_and_jacobian(ocp, q0, x, ref, LQ, LR)
+        return cache[key]
+
+    t0 = time.perf_counter()
+    try:
+        with np.errstate(all="raise"):
+            if s.solver == "lsq":
+                res = least_squares(lambda x: rj(x)[0], x0, jac=lambda x: rj(x)[1],
+                                    bounds=(np.tile(ocp.lb, ocp.n_p), np.tile(ocp.ub, ocp.n_p)),
+                                    method="trf", ftol=s.tol, xtol=s.tol, gtol=s.tol,
+                                    max_nfev=s.max_iter, x_scale="jac")
+                status, x, it, nfev, msg = _lsq_status(res), res.x, res.njev, res.nfev, res.message
+            else:
+                res = minimize(lambda x: _fg(rj(x)), x0, jac=True, method="L-BFGS-B",
+                               bounds=list(zip(np.tile(ocp.lb, ocp.n_p), np.tile(ocp.ub, ocp.n_p))),
+                               options={"maxiter": s.max_iter, "ftol": s.tol * 1e-3,
+                                        "gtol": s.tol * 1e-3, "maxcor": 30})
+                status = "optimal" if res.success else (
+                    "iteration_limit" if res.status == 1 else "error")
+                x, it, nfev, msg = res.x, res.nit, res.nfev, str(res.message)
+            if not np.all(np.isfinite(rj(x)[0])):
+                raise FloatingPointError("non-finite residual")
+    except (FloatingPointError, ValueError, np.linalg.LinAlgError) as exc:
+        x = x0
+        X = np.full((ocp.n_p, ocp.n_x), np.nan)
+        return OCPSolution("numerical_error", x.reshape(ocp.n_p, ocp.n_u), X, float("nan"),
+                           f"{type(exc).__name__}: {exc}", 0, 0, time.perf_counter() - t0, s.solver)
+    r, _, X = rj(x)
+    return OCPSolution(status, x.reshape(ocp.n_p, ocp.n_u), X, float(r @ r), str(msg), int(it),
+                       int(nfev), time.perf_counter() - t0, s.solver)
+
+
+def _fg(rjx):
+    r, J, _ = rjx
+    return float(r @ r), 2.0 * (J.T @ r)
