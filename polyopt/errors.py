@@ -13,6 +13,7 @@ __all__ = [
     "SolverError",
     "IntegrationError",
     "CacheError",
+    "CacheWarning",
 ]
 
 
@@ -58,3 +59,11 @@ class IntegrationError(SolverError):
 
 class CacheError(PolyoptError, OSError):
     """A cache entry could not be read or written."""
+
+
+class PolynomialInputError(PolyoptError, ValueError):
+    """An expression or constraint is not a polynomial in the declared variables."""
+
+
+class CacheWarning(UserWarning):
+    """A disk-cache entry was stale or corrupt and has been rebuilt (never silently used)."""
