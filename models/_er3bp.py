@@ -94,6 +94,10 @@ class Er3bpModel:
         """f(q, 0): the circular RTBP field."""
         return self.f.subs(dict(zip(self.xi, [0] * 4)))
 
+    def circular_field(self) -> sp.Matrix:
+        """f(q, 0) + B u in (q, u): the circular prediction field of every MPC."""
+        return self.circular_f + self.B * sp.Matrix(self.u)
+
     def jacobian_q(self) -> sp.Matrix:
         """df/dq (6 x 6) in (q, xi)."""
         return self.f.jacobian(sp.Matrix(self.q))

@@ -18,3 +18,16 @@ from ._registry import (
     settings_from_mapping as settings_from_mapping,
 )
 from ._regulation import Regulation as Regulation, RegulationSettings as RegulationSettings
+from ._mr import (
+    MRDesignModelNumeric as MRDesignModelNumeric,
+    MRPlanner as MRPlanner,
+    MRRegulation as MRRegulation,
+    MRRegulationSettings as MRRegulationSettings,
+    Plan as Plan,
+    mr_feedback as mr_feedback,
+)
+from ._mrmpc import (
+    MRMPC as MRMPC,
+    MRMPCSettings as MRMPCSettings,
+    circular_prediction_map as circular_prediction_map,
+)

@@ -23,8 +23,9 @@ import numpy as np
 from scipy.linalg import expm
 
 import models
-from polyopt.codegen import compile_function
+from polyopt.codegen import compile_design_model, compile_function
 from polyopt.errors import SettingsError
+from polyopt.symbolic import MapSpec
 
 from ._context import ControlContext
 from ._gains import GainSettings, gain
@@ -37,21 +38,25 @@ _B = np.vstack([np.zeros((3, 3)), np.eye(3)])
 
 
 class MRDesignModelNumeric:
-    """f^delta and g^delta of the MR design model, from compiled f(q, xi) and df/dq.
+    """f^delta and g^delta of the MR design model, derived by the symbolic layer.
+
+    ``polyopt.symbolic`` derives f^delta, g^delta from f(q, xi) + B u
+    (``MapSpec(kind="mr-design")``) and codegen compiles them (disk-cached).
 
     Parameters
     ----------
     preset : models.Preset
     delta_bar : float
-        Sub-step (half the MR period).
+        Sub-step (half the MR period delta).
     eccentric : bool
         Use xi = T_xi omega from the exosystem (True, the paper's design model) or xi = 0.
     """
 
     def __init__(self, preset: models.Preset, delta_bar: float, eccentric: bool = True):
         m = models.er3bp_model(preset, eccentric=False, srp=False)
+        spec = MapSpec("mr-design", m.field_xi(), m.q, m.u, m.xi)
+        self.design = compile_design_model(spec, delta=2 * float(delta_bar))
         self.f = compile_function(m.f, [m.q, m.xi], name="f(q, xi)")
-        self.J = compile_function(m.jacobian_q(), [m.q, m.xi], name="df/dq(q, xi)")
         self.exo = models.exosystem(preset)
         self.delta_bar = float(delta_bar)
         self.eccentric = eccentric
@@ -66,12 +71,7 @@ class MRDesignModelNumeric:
     def fg(self, q: np.ndarray, omega: np.ndarray):
         """(f^delta, g^delta, f(q, xi1)) at q and omega."""
         xi1, xi2 = self.xis(omega)
-        f1 = self.f(q, xi1)
-        J2 = self.J(q, xi2)
-        db = self.delta_bar
-        fd = f1 + self.f(q, xi2) + db * (J2 @ f1)
-        g = np.hstack([(np.eye(6) + db * J2) @ _B, _B])
-        return fd, g, f1
+        return self.design.f_delta(q, xi1, xi2), self.design.g_delta(q, xi1, xi2), self.f(q, xi1)
 
     def step(self, q: np.ndarray, omega: np.ndarray, U: np.ndarray) -> np.ndarray:
         """One design-model step q + delta_bar (f^delta + g^delta U)."""
@@ -85,11 +85,13 @@ class MRRegulationSettings:
 
     Parameters
     ----------
-    A_d : {"regulation", "diagonal"}
+    A_d : {"regulation", "local", "diagonal"}
         How A_d is chosen (the paper leaves it free: any sigma(I + delta_bar A_d) in
         the unit disk).  "regulation" (default): I + delta_bar A_d = expm((A + B K) delta),
-        the continuous regulation closed loop at L2 sampled every delta = 2 delta_bar
-        (K from ``gain``); "diagonal": A_d = -diag(ad_rate).
+        the continuous regulation closed loop linearised at L2 and sampled every
+        delta = 2 delta_bar (K from ``gain``); "local": the same with A replaced by
+        df/dq at the current reference state (so that the MR loop tends to the
+        continuous regulation as delta -> 0); "diagonal": A_d = -diag(ad_rate).
     gain : GainSettings
         K for the "regulation" choice (default: the authors' poles).
     ad_rate : float or tuple of 6 floats
@@ -104,8 +106,9 @@ class MRRegulationSettings:
     eccentric_design: bool = True
 
     def __post_init__(self) -> None:
-        if self.A_d not in ("regulation", "diagonal"):
-            raise SettingsError(f"`A_d` must be 'regulation' or 'diagonal', got {self.A_d!r}.")
+        if self.A_d not in ("regulation", "local", "diagonal"):
+            raise SettingsError(
+                f"`A_d` must be 'regulation', 'local' or 'diagonal', got {self.A_d!r}.")
         v = self.ad_rate
         rates = (v,) * 6 if isinstance(v, (int, float)) and not isinstance(v, bool) else tuple(v)
         if len(rates) != 6 or not all(isinstance(r, (int, float)) and np.isfinite(r) for r in rates):
@@ -115,7 +118,7 @@ class MRRegulationSettings:
     def matrix(self, context: ControlContext) -> np.ndarray:
         """A_d for a context; raises if I + delta_bar A_d is not Schur."""
         db = context.delta_bar
-        if self.A_d == "regulation":
+        if self.A_d in ("regulation", "local"):  # "local" is refreshed at each step
             K = gain(context.A, context.B, self.gain)
             Ad = (expm((context.A + context.B @ K) * 2 * db) - np.eye(6)) / db
         else:
@@ -129,14 +132,28 @@ class MRRegulationSettings:
         return Ad
 
 
-def mr_feedback(model: MRDesignModelNumeric, A_d: np.ndarray, q: np.ndarray,
-                omega: np.ndarray) -> np.ndarray:
-    """U = (u1, u2) of the MR feedback (NOTES.md item 4)."""
+def mr_feedback(model: MRDesignModelNumeric, A_d, q: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """U = (u1, u2) of the MR feedback (NOTES.md item 4); ``A_d`` a matrix or A_d(omega)."""
     exo, db = model.exo, model.delta_bar
     fd, g, _ = model.fg(q, omega)
     pi0 = exo.pi(omega)
     pi1 = exo.pi(model.E_full @ omega)
-    return np.linalg.solve(g, A_d @ (q - pi0) + (pi1 - pi0) / db - fd)
+    Ad = A_d(omega) if callable(A_d) else A_d
+    return np.linalg.solve(g, Ad @ (q - pi0) + (pi1 - pi0) / db - fd)
+
+
+def local_A_d(model: MRDesignModelNumeric, K: np.ndarray, preset: models.Preset):
+    """A_d(omega) with I + delta_bar A_d = expm((df/dq(pi, xi) + B K) delta)."""
+    db = model.delta_bar
+    m = models.er3bp_model(preset, eccentric=False, srp=False)
+    J = compile_function(m.jacobian_q(), [m.q, m.xi], name="df/dq(q, xi)")
+
+    def A_d(omega):
+        xi1, _ = model.xis(omega)
+        Acl = J(model.exo.pi(omega), xi1) + _B @ K
+        return (expm(Acl * 2 * db) - np.eye(6)) / db
+
+    return A_d
 
 
 class MRRegulation:
@@ -151,6 +168,9 @@ class MRRegulation:
         self.A_d = self.settings.matrix(context)
         self.model = MRDesignModelNumeric(context.preset, context.delta_bar,
                                           self.settings.eccentric_design)
+        if self.settings.A_d == "local":
+            self.A_d = local_A_d(self.model, gain(context.A, context.B, self.settings.gain),
+                                 context.preset)
 
     def reset(self, t0: float, q0: np.ndarray) -> None:
         pass
@@ -191,6 +211,9 @@ class MRPlanner:
         self.A_d = self.settings.matrix(context)
         self.model = MRDesignModelNumeric(context.preset, context.delta_bar,
                                           self.settings.eccentric_design)
+        if self.settings.A_d == "local":
+            self.A_d = local_A_d(self.model, gain(context.A, context.B, self.settings.gain),
+                                 context.preset)
         self.delta_bar = context.delta_bar
 
     def plan(self, t: float, q: np.ndarray, n_steps: int) -> Plan:

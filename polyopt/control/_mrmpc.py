@@ -27,11 +27,18 @@ from ._context import ControlContext
 from ._mr import MRPlanner, MRRegulationSettings
 from ._protocol import ControlPlan
 
-__all__ = ["MRMPCSettings", "MRMPC", "circular_prediction_map", "FALLBACKS"]
+__all__ = ["MRMPCSettings", "MRMPC", "circular_prediction_map", "FALLBACKS", "PAPER_Q", "PAPER_R",
+           "DEFAULT_Q", "DEFAULT_R"]
 
 FALLBACKS = ("planner", "previous", "zero")
 PREDICTIONS = ("lie", "rk4")
-_PAPER_Q = (10.0, 10.0, 10.0, 1.0, 1.0, 1.0)
+#: the paper's printed weights (Sec. V remark): Q = diag(10,10,10,1,1,1), R = 0.1 I
+PAPER_Q = (10.0, 10.0, 10.0, 1.0, 1.0, 1.0)
+PAPER_R = (0.1, 0.1, 0.1)
+#: defaults: the authors' CasADi position weight 1e3 with a cheap control 1e-3 (the
+#: paper's "cheap control ... dynamic inversion-like" remark); see the class docstring
+DEFAULT_Q = (1e3, 1e3, 1e3, 1.0, 1.0, 1.0)
+DEFAULT_R = (1e-3, 1e-3, 1e-3)
 
 
 @dataclass(frozen=True)
@@ -44,12 +51,27 @@ class MRMPCSettings:
         Planning steps; the MPC horizon is n_p = 2 n_hat_p (default 5, n_p = 10 as in
         the authors' CasADi code).
     q_weight, r_weight : tuple
-        Diagonals of Q (6) and R (3); default the paper's Q = diag(10,10,10,1,1,1), R = 0.1 I.
+        Diagonals of Q (6) and R (3).  Default Q = diag(1e3,1e3,1e3,1,1,1) (the
+        authors' CasADi code) and R = 1e-3 I (cheap control, as the paper's remark
+        intends).  The paper's printed Q = diag(10,10,10,1,1,1), R = 0.1 I
+        (:data:`PAPER_Q`, :data:`PAPER_R`) track weakly against the eccentric plant:
+        scenario 1 ends 0.146 from the orbit and scenarios 2-3 hit the Moon
+        (benchmarks/RESULTS.md, MR MPC weights).
     prediction : {"lie", "rk4"}
         The circular prediction map: the Lie series of order ``lie_order`` or RK4.
     lie_order : int
         Order of the Lie map (or RK4 sub-steps for "rk4").
     solver, max_iter, tol : NLP settings.
+    starts : tuple of {"previous", "zero", "planner"}
+        Initial guesses (the shifted previous solution, zero controls, the planner's
+        controls clipped to the box).  On the first step, and after a failed step,
+        every start is solved and the lowest cost wins; afterwards they are tried in
+        order and the first optimal solution whose cost is at most ``accept_ratio``
+        times the previous step's is taken.  Near the Moon the OCP has poor local
+        minima: on the first step of scenario 3 Gauss-Newton from the planner's
+        controls stops at a cost of 61.9, from zero at 0.22 (tests/control/test_mrmpc.py).
+    accept_ratio : float
+        See ``starts``.
     fallback : {"planner", "previous", "zero"}
         Control applied when the solve fails: the planner's (MR regulation) control
         saturated (default), the shifted previous solution, or zero.
@@ -57,13 +79,15 @@ class MRMPCSettings:
     """
 
     n_hat_p: int = 5
-    q_weight: tuple = _PAPER_Q
-    r_weight: tuple = (0.1, 0.1, 0.1)
-    prediction: str = "rk4"
+    q_weight: tuple = DEFAULT_Q
+    r_weight: tuple = DEFAULT_R
+    prediction: str = "lie"
     lie_order: int = 3
-    solver: str = "lsq"
+    solver: str = "gn"
     max_iter: int = 100
     tol: float = 1e-10
+    starts: tuple = ("previous", "zero", "planner")
+    accept_ratio: float = 10.0
     fallback: str = "planner"
     planner: MRRegulationSettings = field(default_factory=MRRegulationSettings)
 
@@ -81,6 +105,14 @@ class MRMPCSettings:
             raise SettingsError(f"`prediction` must be one of {list(PREDICTIONS)}, got {self.prediction!r}.")
         if isinstance(self.lie_order, bool) or not isinstance(self.lie_order, int) or self.lie_order < 1:
             raise SettingsError(f"`lie_order` must be an integer >= 1, got {self.lie_order!r}.")
+        starts = tuple(self.starts)
+        if not (isinstance(self.accept_ratio, (int, float)) and self.accept_ratio >= 1):
+            raise SettingsError(f"`accept_ratio` must be a number >= 1, got {self.accept_ratio!r}.")
+        if not starts or any(x not in ("previous", "zero", "planner") for x in starts):
+            raise SettingsError(
+                f"`starts` must be a non-empty list of 'previous', 'zero', 'planner', got {self.starts!r}."
+            )
+        object.__setattr__(self, "starts", starts)
         if self.fallback not in FALLBACKS:
             raise SettingsError(f"`fallback` must be one of {list(FALLBACKS)}, got {self.fallback!r}.")
         NLPSettings(self.solver, self.max_iter, self.tol)  # validates solver, max_iter, tol
@@ -134,6 +166,7 @@ class MRMPC:
         self._plan = None
         self._U = None
         self._k = 0
+        self._last_cost = None
 
     def _replan(self, t: float, q: np.ndarray) -> None:
         self._plan = self.planner.plan(t, q, self.settings.n_hat_p + 1)
@@ -146,11 +179,11 @@ class MRMPC:
             self._replan(t, q)
         ref, planned_u = self._plan.window(t, self.ocp.n_p)
         plan_s = time.perf_counter() - t0
-        U0 = planned_u if self._U is None else np.vstack([self._U[1:], self._U[-1:]])
-        sol = solve_nlp(self.ocp, q, ref, U0, self.nlp)
+        sol, tried = self._solve(q, ref, planned_u)
         info = {"status": sol.status, "solver": sol.solver, "cost": sol.cost,
                 "iterations": sol.iterations, "solve_s": sol.solve_s, "plan_s": plan_s,
-                "planning": planning, "message": sol.message, "fallback": None}
+                "planning": planning, "message": sol.message, "fallback": None,
+                "starts": tried}
         if sol.success and np.all(np.isfinite(sol.U)):
             self._U = sol.U
             u = sol.U[0]
@@ -158,6 +191,28 @@ class MRMPC:
             u, info["fallback"] = self._fallback(planned_u), self.settings.fallback
         info["step_s"] = time.perf_counter() - t0
         return ControlPlan(((self.period, u),), info)
+
+    def _solve(self, q, ref, planned_u):
+        """Solve from the starts (see ``MRMPCSettings.starts``); the best solution wins."""
+        starts = {"previous": None if self._U is None else np.vstack([self._U[1:], self._U[-1:]]),
+                  "zero": np.zeros((self.ocp.n_p, 3)), "planner": planned_u}
+        explore = self._U is None or self._last_cost is None
+        best, tried, total = None, {}, 0.0
+        for name in self.settings.starts:
+            U0 = starts[name]
+            if U0 is None:
+                continue
+            sol = solve_nlp(self.ocp, q, ref, U0, self.nlp)
+            tried[name] = (sol.status, sol.cost)
+            total += sol.solve_s
+            if best is None or (sol.success and (not best.success or sol.cost < best.cost)):
+                best = sol
+            if (not explore and best.success
+                    and best.cost <= self.settings.accept_ratio * self._last_cost + 1e-12):
+                break
+        object.__setattr__(best, "solve_s", total)
+        self._last_cost = best.cost if best.success else None
+        return best, tried
 
     def _fallback(self, planned_u: np.ndarray) -> np.ndarray:
         fb = self.settings.fallback

@@ -32,7 +32,7 @@ class DiscreteMap(Protocol):
 
 @dataclass(frozen=True, eq=False)
 class CallableMap:
-    """A map from two callables: ``fun(q, u) -> q+`` and ``jac(q, u) -> (A, B)``.
+    """A map from callables: ``fun(q, u) -> q+`` and ``jac_fun(q, u) -> (q+, A, B)``.
 
     Both may be batched (leading dimensions broadcast), as codegen's callables are.
     """
@@ -48,8 +48,7 @@ class CallableMap:
         return self.fun(q, u)
 
     def jac(self, q, u):
-        A, B = self.jac_fun(q, u)
-        return self.fun(q, u), A, B
+        return self.jac_fun(q, u)
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,12 +1,15 @@
 """The local NLP route: single shooting with exact derivatives.
 
-Two solvers on the same problem:
+Three solvers on the same problem:
 
-- ``"lsq"`` (default): scipy ``least_squares`` (trust-region reflective, bounds
-  handled natively).  The cost is a sum of squares, so Gauss-Newton-type steps with
-  the exact residual Jacobian converge in a few iterations.
+- ``"gn"`` (default): Gauss-Newton SQP.  Each iteration solves the box-constrained
+  QP ``min ||r + J d||^2 + lam ||d||^2, lb <= U + d <= ub`` with DAQP (a dedicated
+  active-set QP solver) and backtracks on the true cost.  The cost is a sum of
+  squares of a nearly linear map, so it converges in a few iterations, also with
+  active bounds (see benchmarks/RESULTS.md for the comparison with the others).
+- ``"lsq"``: scipy ``least_squares`` (trust-region reflective, bounds natively).
 - ``"lbfgsb"``: scipy L-BFGS-B on the scalar cost with its exact gradient
-  ``2 J^T r`` -- an independent route used to check the first.
+  ``2 J^T r`` -- an independent route used to check the others.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from ._ocp import OCPSolution, TrackingOCP
 
 __all__ = ["NLPSettings", "solve_nlp", "residuals_and_jacobian", "NLP_SOLVERS"]
 
-NLP_SOLVERS = ("lsq", "lbfgsb")
+NLP_SOLVERS = ("gn", "lsq", "lbfgsb")
 
 
 @dataclass(frozen=True)
@@ -32,7 +35,7 @@ class NLPSettings:
 
     Parameters
     ----------
-    solver : {"lsq", "lbfgsb"}
+    solver : {"gn", "lsq", "lbfgsb"}
     max_iter : int
         Iteration (function-evaluation for "lsq") budget; reaching it is the
         status "iteration_limit".
@@ -40,7 +43,7 @@ class NLPSettings:
         Tolerance on the relative cost decrease and the step.
     """
 
-    solver: str = "lsq"
+    solver: str = "gn"
     max_iter: int = 100
     tol: float = 1e-10
 
@@ -126,7 +129,9 @@ def solve_nlp(ocp: TrackingOCP, q0, ref, U0=None, settings: NLPSettings | None =
     t0 = time.perf_counter()
     try:
         with np.errstate(all="raise"):
-            if s.solver == "lsq":
+            if s.solver == "gn":
+                status, x, it, nfev, msg = _gauss_newton(rj, x0, ocp, s)
+            elif s.solver == "lsq":
                 res = least_squares(lambda x: rj(x)[0], x0, jac=lambda x: rj(x)[1],
                                     bounds=(np.tile(ocp.lb, ocp.n_p), np.tile(ocp.ub, ocp.n_p)),
                                     method="trf", ftol=s.tol, xtol=s.tol, gtol=s.tol,
@@ -155,3 +160,71 @@ def solve_nlp(ocp: TrackingOCP, q0, ref, U0=None, settings: NLPSettings | None =
 def _fg(rjx):
     r, J, _ = rjx
     return float(r @ r), 2.0 * (J.T @ r)
+
+
+def _gn_step(J, r, x, lb, ub, lam, bounded):
+    """The Gauss-Newton step: least squares without bounds, a DAQP box QP with them.
+
+    Returns (d, flag); flag < 0 when DAQP fails (the caller raises the damping).
+    """
+    n = x.size
+    if not bounded:
+        if lam > 0:
+            J = np.vstack([J, np.sqrt(lam) * np.eye(n)])
+            r = np.concatenate([r, np.zeros(n)])
+        return -np.linalg.lstsq(J, r, rcond=None)[0], 1
+    import daqp
+
+    H = J.T @ J
+    H += (lam * max(1.0, np.trace(H) / n) + 1e-12 * np.trace(H) / n) * np.eye(n)
+    dlo, dhi = np.maximum(lb - x, -1e30), np.minimum(ub - x, 1e30)
+    d, _, flag, _ = daqp.solve(H, J.T @ r, np.zeros((0, n)), dhi, dlo)
+    return np.asarray(d), int(flag)
+
+
+def _gauss_newton(rj, x0, ocp: TrackingOCP, s: NLPSettings):
+    """Gauss-Newton SQP with box QPs (DAQP) and Armijo backtracking on the cost."""
+    lb, ub = np.tile(ocp.lb, ocp.n_p), np.tile(ocp.ub, ocp.n_p)
+    x = x0.copy()
+    r, J, _ = rj(x)
+    cost = float(r @ r)
+    nfev, lam = 1, 0.0
+    for it in range(1, s.max_iter + 1):
+        d, flag = _gn_step(J, r, x, lb, ub, lam, ocp.bounded)
+        if flag < 0:  # an ill-conditioned QP: damp more and retry
+            lam = max(100 * lam, 1e-10)
+            if lam > 1e6:
+                return "numerical_error", x, it, nfev, f"DAQP exit flag {flag}"
+            continue
+        Jd = J @ d
+        pred = -(2 * r @ Jd + Jd @ Jd)  # predicted decrease of ||r||^2
+        if pred <= s.tol * max(cost, 1e-300):
+            return "optimal", x, it, nfev, "predicted decrease below tol"
+        step, cn = 1.0, float("inf")
+        while step >= 1e-8:
+            xn = np.clip(x + step * d, lb, ub)
+            cn = _trial_cost(rj, xn)
+            nfev += 1
+            if cn <= cost - 1e-4 * step * pred:
+                break
+            step *= 0.5
+        if step < 1e-8:
+            lam = max(10 * lam, 1e-8)
+            continue
+        lam = lam / 10 if step == 1.0 else lam
+        done = cost - cn <= s.tol * max(cost, 1e-300) and step == 1.0
+        x, cost = xn, cn
+        r, J, _ = rj(x)
+        if done:
+            return "optimal", x, it, nfev, "relative cost decrease below tol"
+    return "iteration_limit", x, s.max_iter, nfev, f"{s.max_iter} Gauss-Newton iterations reached"
+
+
+def _trial_cost(rj, x) -> float:
+    """||r(x)||^2, or inf when the rollout overflows (a rejected trial step)."""
+    try:
+        r = rj(x)[0]
+    except (FloatingPointError, ValueError, np.linalg.LinAlgError):
+        return float("inf")
+    c = float(r @ r)
+    return c if np.isfinite(c) else float("inf")

@@ -1,0 +1,126 @@
+"""MR MPC: the planner + inner MPC of Sec. IV (issue 5)."""
+
+import numpy as np
+import pytest
+
+import experiments
+import models
+from polyopt.control import ControlContext, MRMPC, MRMPCSettings, MRRegulationSettings
+from polyopt.errors import SettingsError
+from polyopt.mpc import NLPSettings, solve_nlp
+
+
+def _circular_controller(db, **kw):
+    pr = models.preset("paper", eccentricity=0.0)
+    s = MRMPCSettings(planner=MRRegulationSettings(eccentric_design=False), **kw)
+    return pr, MRMPC(ControlContext(pr, db), s)
+
+
+def test_dynamic_inversion_in_the_cheap_control_limit():
+    # With R -> 0 and no bounds the MPC reproduces the planned states (the paper's
+    # "dynamic-inversion-like" remark).  Tolerance: the planned states come from the
+    # first-order MR design model (two Euler sub-steps), which no exact model follows
+    # better than its local error O(delta_bar^2).  So (a) the MPC tracks the plan at least
+    # as well as replaying the planner's own controls through the prediction map, and
+    # (b) the tracking error shrinks as delta_bar^2 (slope 2 +- 0.3).
+    errs, deltas = [], np.array([0.1, 0.05, 0.025])
+    for db in deltas:
+        pr, c = _circular_controller(float(db), r_weight=(1e-9,) * 3, q_weight=(1.0,) * 6)
+        exo = models.exosystem(pr)
+        q = exo.pi(exo.omega(0.3)) + np.array([0.02, -0.01, 0.01, 0, 0.01, 0])
+        ref, pu = c.planner.plan(0.3, q, c.settings.n_hat_p + 1).window(0.3, c.ocp.n_p)
+        sol = solve_nlp(c.ocp, q, ref, pu, NLPSettings(max_iter=200))
+        assert sol.status == "optimal"
+        err = np.abs(sol.X - ref).max()
+        assert err <= np.abs(c.ocp.rollout(q, pu) - ref).max()
+        errs.append(err)
+    slope = np.polyfit(np.log(deltas), np.log(errs), 1)[0]
+    assert slope == pytest.approx(2.0, abs=0.3), errs
+
+
+def test_gauss_newton_matches_an_independent_solver():
+    # 10 random states near the orbit, bounded problem: objective of the default
+    # Gauss-Newton route within 1e-6 relative of L-BFGS-B (scipy) on the same OCP.
+    pr = models.preset("paper")
+    c = MRMPC(ControlContext(pr, 0.1, u_max=0.55), MRMPCSettings())
+    exo = models.exosystem(pr)
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        t = rng.uniform(0, 10)
+        q = exo.pi(exo.omega(t)) + np.concatenate([rng.normal(0, 0.01, 3), rng.normal(0, 0.02, 3)])
+        ref, _ = c.planner.plan(t, q, c.settings.n_hat_p + 1).window(t, c.ocp.n_p)
+        a = solve_nlp(c.ocp, q, ref, None, NLPSettings(solver="gn"))
+        b = solve_nlp(c.ocp, q, ref, None, NLPSettings(solver="lbfgsb", max_iter=20000, tol=1e-12))
+        assert a.status == b.status == "optimal"
+        assert a.cost == pytest.approx(b.cost, rel=1e-6)
+
+
+def test_poor_local_minimum_near_the_moon_is_avoided():
+    # First step of scenario 3 (0.033 from the Moon): Gauss-Newton from the planner's
+    # controls stops at a KKT point of cost ~62, from zero at ~0.22; with both starts
+    # the controller applies the better one.
+    s = experiments.load_scenario("scenario3", controller="mr-mpc")
+    c = MRMPC(experiments.build_context(s), MRMPCSettings(starts=("planner", "zero")))
+    c.reset(0.0, s.q0())
+    info = c(0.0, s.q0()).info
+    costs = {k: v[1] for k, v in info["starts"].items()}
+    assert costs["planner"] > 100 * costs["zero"]
+    assert info["cost"] == min(costs.values())
+
+
+def test_forced_iteration_limit_uses_the_fallback():
+    pr = models.preset("paper")
+    c = MRMPC(ControlContext(pr, 0.1, u_max=0.55), MRMPCSettings(max_iter=1))
+    q = np.array([pr.L2, 0, 0, 0, 0, 0])
+    c.reset(0.0, q)
+    plan = c(0.0, q)
+    assert plan.info["status"] == "iteration_limit" and plan.info["fallback"] == "planner"
+    assert np.all(np.abs(plan.pieces[0][1]) <= 0.55)
+
+
+def test_non_finite_state_gives_a_status_not_an_exception():
+    pr = models.preset("paper")
+    c = MRMPC(ControlContext(pr, 0.1), MRMPCSettings(fallback="zero"))
+    q = np.array([np.nan, 0, 0, 0, 0, 0])
+    c.reset(0.0, q)
+    plan = c(0.0, q)
+    assert plan.info["status"] == "numerical_error" and plan.info["fallback"] == "zero"
+    np.testing.assert_array_equal(plan.pieces[0][1], np.zeros(3))
+
+
+def test_scenario1_closed_loop():
+    # Issue 5 acceptance: final error <= 5e-2 (paper Table 1: MR MPC e_RMS 0.047).
+    r = experiments.run_scenario(experiments.load_scenario("scenario1", controller="mr-mpc"))
+    assert r.status == "ok" and r.metrics["final_error"] <= 5e-2
+    assert not any(i["fallback"] for i in r.sim.infos)
+
+
+def test_scenario4_keeps_the_orbit():
+    # Paper Sec. V.D: at delta_bar = 1.2 h MR MPC stays near the orbit.  Criterion: after
+    # the first revolution (t >= 3.4) the tracking error stays below 0.05, half the
+    # reference amplitude k = 0.1.
+    r = experiments.run_scenario(experiments.load_scenario("scenario4", controller="mr-mpc"))
+    assert r.status == "ok"
+    e = np.linalg.norm(r.sim.error, axis=1)
+    assert e[r.sim.t >= 3.4].max() < 0.05
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"n_hat_p": 0}, "n_hat_p"),
+    ({"q_weight": (1.0, 1.0, 1.0)}, "shape"),
+    ({"q_weight": (1.0, -1.0, 1.0, 1.0, 1.0, 1.0)}, "PSD"),
+    ({"solver": "ipopt"}, "solver"),
+    ({"fallback": "pray"}, "fallback"),
+    ({"starts": ()}, "starts"),
+])
+def test_bad_settings(kw, needle):
+    with pytest.raises(SettingsError, match=needle):
+        MRMPCSettings(**kw)
+
+
+def test_infeasible_box_is_an_error():
+    from polyopt.mpc import TrackingOCP
+
+    _, c = _circular_controller(0.1)
+    with pytest.raises(SettingsError, match="lb <= ub"):
+        TrackingOCP(c.ocp.map, 4, np.eye(6), np.eye(3), lb=[1, 0, 0], ub=[0, 1, 1])
