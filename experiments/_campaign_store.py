@@ -71,6 +71,8 @@ os.register_at_fork(after_in_child=_drop_inherited_locks)
 def store_lock(root: str | Path) -> Iterator[Path]:
     """Hold the store's write lock (``flock``; released by the OS if the holder is killed)."""
     root = Path(root)
+    if root.exists() and not root.is_dir():
+        raise SettingsError(f"`store` must be a folder, got the file {str(root)!r}.")
     root.mkdir(parents=True, exist_ok=True)
     fd = os.open(root / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
     _HELD.add(fd)

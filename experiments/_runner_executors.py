@@ -10,9 +10,11 @@ worker process is an executor-level event (``outcome`` returns "lost").
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import multiprocessing
 import os
 import signal
+import sys
 import traceback
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -49,6 +51,13 @@ def execute_run(raw: dict, key: str) -> tuple[str, Any]:
 def _init_worker() -> None:
     # Ctrl-C goes to the parent, which stops submitting and shuts the pool down.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform == "linux":
+        # die with the parent: a SIGKILLed runner must not leave workers computing
+        # runs that nobody will write (prctl PR_SET_PDEATHSIG = 1)
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
+        except (OSError, AttributeError):  # pragma: no cover - no prctl in this libc
+            pass
 
 
 class LocalExecutor:

@@ -137,14 +137,27 @@ def _summary(campaign, args) -> int:
     return 0
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
 def run(args) -> int:
+    import signal
+    import threading
+
     import experiments
 
     campaign = experiments.load_campaign(args.config)
     action = {"run": _run, "status": _status, "summary": _summary}[args.action]
+    main_thread = threading.current_thread() is threading.main_thread()
+    # shut the pool down on SIGTERM as on Ctrl-C (signal handlers: main thread only)
+    previous = signal.signal(signal.SIGTERM, _interrupt) if main_thread else None
     try:
         return action(campaign, args)
     except KeyboardInterrupt:
         print(f"\npolyopt campaign: interrupted; completed runs are kept, re-run "
               f"`polyopt campaign run {args.config}` to resume.", file=sys.stderr)
         return 130
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import sys
 import time
 
 import pytest
@@ -75,3 +76,18 @@ def test_summary_of_an_empty_store_says_so(tmp_path, capsys):
     cfg = str(small_config(tmp_path, samples=1))
     assert main(["campaign", "summary", cfg, "--store", str(tmp_path / "none")]) == 2
     assert "no runs in store" in capsys.readouterr().err
+
+
+def test_dask_without_the_extra_names_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    rc = main(["campaign", "run", str(small_config(tmp_path, samples=1)), "--store",
+               str(tmp_path / "store"), "--executor", "dask", "--scheduler", "tcp://127.0.0.1:1"])
+    assert rc == 2 and "pip install 'polyopt[dask]'" in capsys.readouterr().err
+    assert not (tmp_path / "store").exists()
+
+
+def test_a_file_as_store_is_refused(tmp_path, capsys):
+    (tmp_path / "store").write_text("")
+    rc = main(["campaign", "run", str(small_config(tmp_path, samples=1)), "--store",
+               str(tmp_path / "store"), "--workers", "1"])
+    assert rc == 2 and "`store` must be a folder" in capsys.readouterr().err

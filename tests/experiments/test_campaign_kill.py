@@ -59,3 +59,56 @@ def test_sigkill_then_resume_matches_an_uninterrupted_campaign(tmp_path):
 
     ref = run_campaign(cfg, tmp_path / "uninterrupted", workers=2)
     assert (store / "index.csv").read_bytes() == ref.index.read_bytes()
+
+
+def _children(pid):
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    fields = f.read().rsplit(") ", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.append(int(d))
+    return out
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(") ", 1)[1][0] != "Z"
+    except OSError:
+        return False
+
+
+def test_workers_die_with_a_killed_runner(tmp_path):
+    """Only the runner is killed: its workers follow (PR_SET_PDEATHSIG); SIGTERM exits cleanly."""
+    cfg = small_config(tmp_path, samples=N_SAMPLES, horizon=2.0)
+    for sig in (signal.SIGKILL, signal.SIGTERM):
+        store = tmp_path / f"s{int(sig)}"
+        cmd, env = _cli(cfg, store, "--quiet")
+        # stderr to a file: a pipe would block the test on surviving workers holding it
+        err_path = tmp_path / f"err{int(sig)}.txt"
+        with err_path.open("w") as err_file:
+            proc = subprocess.Popen(cmd, env=env, cwd=tmp_path, start_new_session=True,
+                                    stdout=subprocess.DEVNULL, stderr=err_file)
+        deadline = time.monotonic() + 60
+        while not _complete(store) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        workers = _children(proc.pid)
+        assert len(workers) >= 2 and proc.poll() is None
+        os.kill(proc.pid, sig)
+        rc = proc.wait(timeout=30)
+        deadline = time.monotonic() + 10
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        survivors = [w for w in workers if _alive(w)]
+        for w in survivors:  # do not leave them behind when the test fails
+            os.kill(w, signal.SIGKILL)
+        assert not survivors
+        if sig == signal.SIGTERM:
+            assert rc == 130 and "interrupted; completed runs are kept" in err_path.read_text()
+        else:
+            assert rc == -signal.SIGKILL
