@@ -15,16 +15,25 @@ IEEE TAC 54(5), 2009, Sec. IV).
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
+
+
+@lru_cache(maxsize=64)
+def _svec_layout(k: int):
+    """Clarabel's svec order: upper triangle by columns; and the svec scaling."""
+    iu, ju = np.triu_indices(k)
+    order = np.lexsort((iu, ju))
+    iu, ju = iu[order], ju[order]
+    return iu, ju, np.where(iu == ju, 1.0, np.sqrt(2.0))
 
 
 def svec_to_mat(v: np.ndarray, k: int) -> np.ndarray:
     """Symmetric matrix from Clarabel's svec (upper triangle by columns, off-diagonals * sqrt 2)."""
-    iu, ju = np.triu_indices(k)
-    order = np.lexsort((iu, ju))
-    iu, ju = iu[order], ju[order]
-    M = np.zeros((k, k))
-    vals = np.where(iu == ju, v, v / np.sqrt(2.0))
+    iu, ju, scale = _svec_layout(k)
+    M = np.empty((k, k))
+    vals = v / scale
     M[iu, ju] = vals
     M[ju, iu] = vals
     return M
@@ -32,11 +41,8 @@ def svec_to_mat(v: np.ndarray, k: int) -> np.ndarray:
 
 def mat_to_svec(M: np.ndarray) -> np.ndarray:
     """Inverse of :func:`svec_to_mat`."""
-    k = M.shape[0]
-    iu, ju = np.triu_indices(k)
-    order = np.lexsort((iu, ju))
-    iu, ju = iu[order], ju[order]
-    return np.where(iu == ju, M[iu, ju], M[iu, ju] * np.sqrt(2.0))
+    iu, ju, scale = _svec_layout(M.shape[0])
+    return M[iu, ju] * scale
 
 
 def box_from_constraints(nvars: int, ineqs) -> tuple[np.ndarray, np.ndarray]:
@@ -109,25 +115,28 @@ def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, fl
     """
     zc = np.array(z, dtype=float)
     min_eig = _clip_psd(relax, zc)
-    if box is not None:
-        # Alternate projections: coefficient equations, then the PSD cones; the
-        # safe bound stays valid whatever z is, this only makes it tighter.
-        for _ in range(PROJECTION_ROUNDS):
-            try:
-                zc = relax.correct_dual(zc, f_full)
-            except RuntimeError:  # singular normal matrix: keep the clipped dual
-                break
-            _clip_psd(relax, zc)
     r = f_full - relax.phi.T @ zc
     resid = float(np.max(np.abs(r[1:]))) if r.size > 1 else 0.0
     if box is None:
         return float("nan"), min_eig, resid
-    lo, hi = box
-    weights = monomial_abs_max(relax.moments[1:], np.asarray(lo, float), np.asarray(hi, float))
-    nz = r[1:] != 0
-    if np.any(~np.isfinite(weights[nz])):
+    weights = monomial_abs_max(relax.moments[1:], np.asarray(box[0], float), np.asarray(box[1], float))
+    if np.any(~np.isfinite(weights)):
         return float("nan"), min_eig, resid
-    return float(r[0] - np.sum(np.abs(r[1:][nz]) * weights[nz])), min_eig, resid
+    best = float(r[0] - np.abs(r[1:]) @ weights)
+    # Alternate projections (coefficient equations, then PSD cones): every round
+    # gives a valid bound; keep the best, stop when it no longer improves.
+    for _ in range(PROJECTION_ROUNDS):
+        try:
+            zc = relax.correct_dual(zc, f_full)
+        except RuntimeError:  # singular normal matrix: keep what we have
+            break
+        _clip_psd(relax, zc)
+        r = f_full - relax.phi.T @ zc
+        value = float(r[0] - np.abs(r[1:]) @ weights)
+        if value <= best + 1e-12 * max(1.0, abs(best)):
+            break
+        best, resid = value, float(np.max(np.abs(r[1:])))
+    return best, min_eig, resid
 
 
 def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray) -> float:

@@ -9,6 +9,7 @@ import numpy as np
 
 from ._certify import box_from_constraints, global_safe_bound, safe_bound
 from ._extract import violation
+from ._monomials import graded_order
 from ._poly import Polynomial
 from ._recertify import recertify
 from ._recover import recover
@@ -48,11 +49,20 @@ def _small_blas():
     Multi-threaded OpenBLAS on small matrices is up to ~20x slower on a busy
     2-core machine; threadpoolctl is used when installed, otherwise nothing changes.
     """
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # optional
+    global _CONTROLLER
+    if _CONTROLLER is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # optional
+            _CONTROLLER = False
+        else:
+            _CONTROLLER = ThreadpoolController()  # scans the loaded libraries once
+    if _CONTROLLER is False:
         return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
+    return _CONTROLLER.limit(limits=1, user_api="blas")
+
+
+_CONTROLLER = None
 
 
 def _box_only(nvars, ineqs, eqs, box):
@@ -86,6 +96,8 @@ class Engine:
             nvars, self.support, self.ineqs, self.eqs, order, correlative=sparsity.correlative,
             term=sparsity.term, term_steps=sparsity.term_steps, newton=settings.newton,
         )
+        self._perm = graded_order(self.support)
+        self._sorted_support = self.support[self._perm]
         self.box = self._box()
         self.box_only = _box_only(nvars, self.ineqs, self.eqs, self.box)
         t1 = time.perf_counter()
@@ -123,7 +135,7 @@ class Engine:
 
     def _finish(self, raw, coefficients, q, q0, t0, extra_times):
         """Safe bound, extraction, certificate and the result."""
-        f = Polynomial(self.support, coefficients, self.nvars)
+        f = Polynomial.from_canonical(self._sorted_support, coefficients[self._perm])
         f_full = np.concatenate([[q0], q])
         safe, min_eig, resid = self._safe(raw, f_full)
         bound, success, source = self._bound(raw, q0, safe)

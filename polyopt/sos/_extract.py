@@ -22,12 +22,21 @@ from scipy.optimize import minimize as _local_minimize
 from ._monomials import monomials_up_to
 
 
+def _moment_layout(relax, clique, s):
+    """Basis and moment indices of ``M_s`` on a clique, cached on the relaxation."""
+    key = (tuple(int(v) for v in clique), s)
+    hit = relax.cache.get(key)
+    if hit is None:
+        basis = monomials_up_to(relax.nvars, s, clique)
+        iu, ju = np.triu_indices(basis.shape[0])
+        hit = relax.cache[key] = (basis, iu, ju, relax.index.find(basis[iu] + basis[ju]))
+    return hit
+
+
 def moment_matrix(relax, y_full, clique, s):
     """``M_s(y)`` on the clique's variables and its basis, or (None, basis) if moments are missing."""
-    basis = monomials_up_to(relax.nvars, s, clique)
+    basis, iu, ju, idx = _moment_layout(relax, clique, s)
     k = basis.shape[0]
-    iu, ju = np.triu_indices(k)
-    idx = relax.index.find(basis[iu] + basis[ju])
     if np.any(idx < 0):
         return None, basis
     M = np.zeros((k, k))

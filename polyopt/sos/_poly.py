@@ -85,6 +85,17 @@ class Polynomial:
         return np.flatnonzero(self._exp.any(axis=0))
 
     @classmethod
+    def from_canonical(cls, exponents: np.ndarray, coefficients: np.ndarray) -> Polynomial:
+        """Fast constructor for exponent rows already distinct and in graded order (no checks)."""
+        keep = coefficients != 0.0
+        self = cls.__new__(cls)
+        exp, coef = exponents[keep], np.array(coefficients[keep], dtype=float)
+        exp.setflags(write=False)
+        coef.setflags(write=False)
+        self._exp, self._coef, self._grad = exp, coef, None
+        return self
+
+    @classmethod
     def constant(cls, value: float, nvars: int) -> Polynomial:
         """The constant polynomial ``value`` in ``nvars`` variables."""
         return cls(np.zeros((1, nvars), dtype=np.int64), [float(value)])

@@ -80,16 +80,17 @@ def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts):
         atoms.append(A)
     if flat:
         cands = sorted(join_atoms(relax.nvars, relax.cliques, atoms), key=f)[:MAX_ATOMS]
-        if opts.polish:
+        good = _accept(cands, f, ineqs, eqs, bound, opts) if opts.polish != "always" else []
+        if opts.polish == "always" or (opts.polish == "auto" and len(good) < len(cands)):
             cands = [polish(x, f, ineqs, eqs, box, box_only) for x in cands]
-        good = _accept(cands, f, ineqs, eqs, bound, opts)
+            good = _accept(cands, f, ineqs, eqs, bound, opts)
         if good:
             return good, ranks, True, "flat"
     starts = _fallback_starts(relax, y_full, relax.nvars)
     if box is not None:
         starts = [np.clip(x, box[0], box[1]) for x in starts]
     starts.sort(key=lambda x: (violation(x, ineqs, eqs) > opts.feas_tol, f(x)))
-    if opts.polish:
+    if opts.polish != "never":
         starts = [polish(x, f, ineqs, eqs, box, box_only) for x in starts[:MAX_POLISH]]
         starts.sort(key=lambda x: (violation(x, ineqs, eqs) > opts.feas_tol, f(x)))
     return [starts[0]], ranks, False, "fallback"

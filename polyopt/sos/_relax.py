@@ -63,6 +63,7 @@ class Relaxation:
     A: sp.csc_matrix = field(init=False)
     b: np.ndarray = field(init=False)
     _normal_lu: object = field(init=False, default=None, repr=False)
+    cache: dict = field(init=False, default_factory=dict, repr=False)
 
     def __post_init__(self):
         self.A = (-self.phi[:, 1:]).tocsc()
@@ -221,29 +222,32 @@ def build_relaxation(nvars, obj_exps, ineqs, eqs, order, *, correlative=False, t
     if term:
         specs = _term_split(specs, obj_exps, ineqs, term, term_steps)
     specs.sort(key=lambda s: s[0] != "equality")  # zero-cone rows first
-    one = Polynomial.constant(1.0, nvars)
-    rows, exps, vals, blocks, start = [], [], [], [], 0
-    for kind, basis, ci, k in specs:
-        if kind == "equality":
-            r, e, v = _equality_entries(basis, eqs[ci])
-            size = basis.shape[0]
-        else:
-            r, e, v = _psd_entries(basis, one if kind == "moment" else ineqs[ci])
-            size = basis.shape[0]
-        blk = Block(kind, basis, ci, k, start, size)
-        rows.append(r + start)
-        exps.append(e)
-        vals.append(v)
-        blocks.append(blk)
-        start += blk.nrows
+    rows, exps, vals, blocks, nrows = _assemble(specs, ineqs, eqs, nvars)
     zero = np.zeros((1, nvars), dtype=np.int64)
     entries = np.vstack(exps)
     moments, pos = table_and_positions(np.vstack([entries, obj_exps, zero]))
     if np.any(moments[0] != 0):
         raise RuntimeError("moment table must start with the constant monomial.")
-    index = MonomialIndex(moments)
     cols = pos[: entries.shape[0]]
     obj_pos = pos[entries.shape[0] : entries.shape[0] + obj_exps.shape[0]]
-    phi = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), cols)), shape=(start, moments.shape[0]))
+    phi = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), cols)), shape=(nrows, moments.shape[0]))
     nzero = sum(b.nrows for b in blocks if b.kind == "equality")
-    return Relaxation(nvars, order, moments, phi, nzero, blocks, cliques, obj_pos, index)
+    return Relaxation(nvars, order, moments, phi, nzero, blocks, cliques, obj_pos, MonomialIndex(moments))
+
+
+def _assemble(specs, ineqs, eqs, nvars):
+    """Row indices, exponents and values of every block, in row order."""
+    one = Polynomial.constant(1.0, nvars)
+    rows, exps, vals, blocks, start = [], [], [], [], 0
+    for kind, basis, ci, k in specs:
+        if kind == "equality":
+            r, e, v = _equality_entries(basis, eqs[ci])
+        else:
+            r, e, v = _psd_entries(basis, one if kind == "moment" else ineqs[ci])
+        blk = Block(kind, basis, ci, k, start, basis.shape[0])
+        rows.append(r + start)
+        exps.append(e)
+        vals.append(v)
+        blocks.append(blk)
+        start += blk.nrows
+    return rows, exps, vals, blocks, start

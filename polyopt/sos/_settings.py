@@ -96,8 +96,10 @@ class Settings:
         Newton-polytope basis reduction for unconstrained dense problems.
     rank_tol : float
         Relative eigenvalue threshold of the numerical rank of moment matrices.
-    polish : bool
-        Polish extracted points with a local solver.
+    polish : {"auto", "always", "never"}
+        Local refinement of extracted points: "auto" polishes flat atoms only
+        when one fails the feasibility/gap test (and always polishes fallback
+        points); "always" polishes every point; "never" none.
     feas_tol : float
         Largest constraint violation accepted for a minimiser.
     gap_tol : float
@@ -126,7 +128,7 @@ class Settings:
     scs_acceleration: int = 10
     newton: bool = True
     rank_tol: float = 1e-4
-    polish: bool = True
+    polish: str = "auto"
     feas_tol: float = 1e-6
     gap_tol: float = 1e-6
     box: tuple | None = None
@@ -147,6 +149,8 @@ class Settings:
             raise SettingsError(f"`max_iter` must be an integer >= 1, got {self.max_iter!r}.")
         if not isinstance(self.scs_acceleration, int) or self.scs_acceleration < 0:
             raise SettingsError(f"`scs_acceleration` must be an integer >= 0, got {self.scs_acceleration!r}.")
+        if self.polish not in ("auto", "always", "never"):
+            raise SettingsError(f"`polish` must be 'auto', 'always' or 'never', got {self.polish!r}.")
         if self.form not in ("sos", "moment"):
             raise SettingsError(f"`form` must be 'sos' or 'moment', got {self.form!r}.")
         if self.bound not in ("auto", "dual", "safe"):
