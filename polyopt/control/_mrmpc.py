@@ -183,7 +183,7 @@ class MRMPC:
         info = {"status": sol.status, "solver": sol.solver, "cost": sol.cost,
                 "iterations": sol.iterations, "solve_s": sol.solve_s, "plan_s": plan_s,
                 "planning": planning, "message": sol.message, "fallback": None,
-                "starts": tried}
+                "starts": tried, "planned": ref[0].tolist()}
         if sol.success and np.all(np.isfinite(sol.U)):
             self._U = sol.U
             u = sol.U[0]

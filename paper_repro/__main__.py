@@ -1,0 +1,5 @@
+import sys
+
+from paper_repro._main import main
+
+sys.exit(main())

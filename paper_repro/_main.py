@@ -1,0 +1,194 @@
+"""``python -m paper_repro``: Tables 1-4, the figures and REPORT.md in one command."""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from experiments import provenance
+from experiments._provenance import machine as _machine
+
+from . import _figures as F
+from ._claims import check_claims, convention_check
+from ._execute import execute
+from ._load import load_run
+from ._paper import PAPER_LABELS, PAPER_QP_US, PAPER_TABLES
+from ._plan import SCENARIOS, plan_runs
+from ._tables import QP_KEYS, kpi_table, rti_table, write_table
+
+__all__ = ["main", "build_parser", "reproduce"]
+
+_TITLES = {"scenario1": "Table 1 - scenario 1: L2 at rest, no SRP, no bound",
+           "scenario2": "Table 2 - scenario 2: L2 at rest, SRP, |u_i| <= 0.55",
+           "scenario3": "Table 3 - scenario 3: orbit + injection error, SRP, |u_i| <= 0.55",
+           "scenario4": "Scenario 4: delta_bar = 1.2 h, SRP, no bound (no table in the paper)"}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m paper_repro",
+                                description="Reproduce the paper's Tables 1-4, figures and report.")
+    add_arguments(p)
+    return p
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--quick", action="store_true",
+                   help="smoke version: T = 2 time units (a fifth of the runs) instead of 10")
+    p.add_argument("--only", action="append", default=[], choices=SCENARIOS, metavar="SCENARIO",
+                   help=f"only these scenarios (repeatable): {', '.join(SCENARIOS)}")
+    p.add_argument("--preset", default="paper", choices=("paper", "physical"),
+                   help="paper (default: the authors' values) or physical (true units)")
+    p.add_argument("--out", default=None, help="output folder (default results/paper[-physical][-quick])")
+    p.add_argument("--fresh", action="store_true", help="recompute every run (ignore the store)")
+    p.add_argument("--executor", default="local", choices=("local", "dask"))
+    p.add_argument("--scheduler", default=None, help="Dask scheduler address (with --executor dask)")
+    p.add_argument("--workers", type=int, default=None, help="local processes (default: all cores)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _out_dir(args) -> Path:
+    if args.out:
+        return Path(args.out)
+    name = "paper" + ("-physical" if args.preset == "physical" else "") + ("-quick" if args.quick else "")
+    return Path("results") / name
+
+
+def _tables_and_figures(out: Path, runs, loaded, preset) -> tuple[list[str], list, dict, dict]:
+    tables_md, figures, by_sc, rti = [], [], {}, {}
+    for r in runs:
+        if r.role == "table":
+            by_sc.setdefault(r.scenario, {})[r.controller] = loaded[r.label]
+        else:
+            rti[(r.scenario, r.n_p)] = loaded[r.label]
+    for i, sc in enumerate(("scenario1", "scenario2", "scenario3", "scenario4"), start=1):
+        if sc not in by_sc:
+            continue
+        stem = out / (f"table{i}" if i <= 3 else "table_scenario4")
+        tables_md.append(write_table(stem, _TITLES[sc], *kpi_table(sc, by_sc[sc])))
+        u_max = next(iter(by_sc[sc].values())).config["scenario"]["u_max"]
+        u_max = math.inf if u_max == "inf" else float(u_max)
+        for kind, fn, desc in (
+            ("trajectory", F.trajectory_figure, "3D trajectories (x, y, z in ND length) with the "
+             "quasi-halo reference (black) and the MR planned reference (dashed blue)"),
+            ("performance", F.performance_figure, "tracking error (log scale) and control norm "
+             "against time"),
+            ("controls", F.controls_figure, "the three control components against time, with "
+             "the bound dotted")):
+            path = out / f"fig_{sc}_{kind}.png"
+            title = f"{sc}: {kind}"
+            if kind == "controls":
+                fn(path, title, by_sc[sc], preset, u_max)
+            else:
+                fn(path, title, by_sc[sc], preset)
+            figures.append((path.name, f"{sc}: {desc}."))
+    if rti:
+        cpu = _machine()["cpu"]
+        tables_md.append(write_table(out / "table4", "Table 4 - RTI MPC: QP time per sample",
+                                     *rti_table(rti, f"{cpu}, {_machine()['cores']} cores")))
+        samples = {}
+        for (sc, n_p), r in sorted(rti.items()):
+            if n_p == 30:
+                for k in QP_KEYS:
+                    a = r.info_array(k)
+                    if a.size and np.any(np.isfinite(a)):
+                        samples[f"{sc} n_p=30"] = a[np.isfinite(a)] * 1e6
+                        break
+        F.qp_histogram(out / "fig_scenario5_qp_time.png", samples, PAPER_QP_US)
+        figures.append(("fig_scenario5_qp_time.png", "histogram of the RTI QP time per sample "
+                        "(us, log scale) for scenarios 1-3 at n_p = 30, the paper's averages dashed."))
+    return tables_md, figures, by_sc, rti
+
+
+def _differences(by_sc) -> list[str]:
+    out = []
+    for sc, paper in PAPER_TABLES.items():
+        for c, (pe, pee) in paper.items():
+            r = by_sc.get(sc, {}).get(c)
+            if r is None:
+                continue
+            lab = f"{sc} {PAPER_LABELS.get(c, c)}"
+            if pe is None and r.ok:
+                out.append(f"{lab}: the paper reports a failure (N/A); here the run completes "
+                           f"(final ‖e‖ {r.metrics['final_error']:.3g}).")
+            elif pe is not None and not r.ok:
+                out.append(f"{lab}: the paper reports e_RMS {pe}, EE {pee}; here the run "
+                           f"{r.status} ({r.reason}).")
+            elif pe is not None:
+                out.append(f"{lab}: e_RMS {r.metrics['e_rms']:.3g} vs {pe} (x{r.metrics['e_rms'] / pe:.2g}), "
+                           f"EE {r.metrics['ee_paper_hours']:.3g} vs {pee} (x{r.metrics['ee_paper_hours'] / pee:.2g}).")
+    out += [
+        "Staying exactly on the reference under the eccentric plant needs a thrust up to ~0.7 "
+        "in x, above the 0.55 bound (NOTES.md): every controller loses the reference for part of "
+        "each revolution in scenarios 2-3, so their final errors depend on where in that cycle "
+        "T falls; the time-RMS error (`e_rms_time` in the store) is the steadier comparison.",
+        "The eccentric perturbation of this model is large (0.47 in acceleration at L2 at t = 0) and "
+        "the MPC prediction models are circular, so MPC tracking is limited by model error; "
+        "FL (circular cancellation) shows the same effect.",
+        "Pole placement: scipy's `place_poles` and MATLAB's `place` return different gains for "
+        "the same poles with 3 inputs (the gain is not unique), so regulation and FL differ in detail.",
+        "MR MPC weights: Q = diag(1e3,1e3,1e3,1,1,1), R = 1e-3 I (the authors' CasADi position "
+        "weight, cheap control); the printed Q = diag(10,10,10,1,1,1), R = 0.1 I track weakly "
+        "here (see benchmarks/RESULTS.md).",
+        "Runs that pass close to the Moon (scenario 3 starts 0.033 from it) are sensitive: "
+        "integrator tolerance and solver starts can change final KPIs while early samples agree.",
+    ]
+    return out
+
+
+def reproduce(args) -> int:
+    t0 = time.perf_counter()
+    out = _out_dir(args)
+    runs = plan_runs(tuple(args.only), args.preset, args.quick)
+    out.mkdir(parents=True, exist_ok=True)
+    store = out / "store"
+    before = sum(1 for _ in store.glob("*/metrics.json")) if store.exists() else 0
+    dirs = execute(runs, store, fresh=args.fresh, executor=args.executor, scheduler=args.scheduler,
+                   workers=args.workers, progress=not args.no_progress)
+    loaded = {label: load_run(d) for label, d in dirs.items()}
+    import models
+
+    preset = models.preset(args.preset)
+    tables_md, figures, by_sc, rti = _tables_and_figures(out, runs, loaded, preset)
+    claims = check_claims(by_sc)
+    conv = convention_check(by_sc)
+    configs = {c: next(r.config for r in d.values()) for c, d in
+               {c: {s: by_sc[s][c] for s in by_sc if c in by_sc[s]} for c in
+                {c for d in by_sc.values() for c in d}}.items()}
+    prov = provenance()
+    after = sum(1 for _ in store.glob("*/metrics.json"))
+    header = {"command": "python -m paper_repro " + " ".join(sys.argv[1:]) if sys.argv else "",
+              "mode": "quick" if args.quick else "full", "preset": args.preset,
+              "date": _dt.date.today().isoformat(), "commit": prov["git"]["commit"][:12],
+              "dirty": prov["git"]["dirty"], "machine": f"{prov['machine']['cpu']}, "
+              f"{prov['machine']['cores']} cores", "wall_s": time.perf_counter() - t0,
+              "runs": len(runs), "computed": max(after - before, 0) if not args.fresh else len(runs)}
+    from ._report import write_report
+
+    write_report(out / "REPORT.md", header=header, tables_md=tables_md, claims=claims, conv=conv,
+                 configs=configs, figures=figures, differences=_differences(by_sc))
+    summary = {label: {"status": r.status, "reason": r.reason, "metrics": r.metrics}
+               for label, r in loaded.items()}
+    (out / "summary.json").write_text(json.dumps({"runs": summary, "claims": claims,
+                                                  "conventions": conv}, indent=1, sort_keys=True,
+                                                 default=str) + "\n")
+    print(f"wrote {out}/REPORT.md, {len(tables_md)} tables and {len(figures)} figures "
+          f"in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    from polyopt.errors import PolyoptError
+
+    try:
+        return reproduce(args)
+    except (PolyoptError, ValueError, TypeError, FileNotFoundError) as exc:
+        print(f"paper_repro: error: {exc}", file=sys.stderr)
+        return 2

@@ -1,0 +1,18 @@
+"""``polyopt repro``: the paper reproduction (same as ``python -m paper_repro``)."""
+
+from __future__ import annotations
+
+NAME = "repro"
+HELP = "Reproduce the paper's Tables 1-4, figures and REPORT.md (results/paper/)."
+
+
+def add_arguments(p) -> None:
+    from paper_repro._main import add_arguments as add
+
+    add(p)
+
+
+def run(args) -> int:
+    from paper_repro import reproduce
+
+    return reproduce(args)
