@@ -210,6 +210,35 @@ def target_warm_scs(n: int = 12, steps: int = 3, rel: float = 1e-3) -> dict:
             "target_s": 0.2, "target_rel": 1e-5}
 
 
+def target_mpc_steps(cases=((3, 4), (6, 4), (3, 6)), steps: int = 20) -> dict:
+    """PolyNMPC-like steps: fixed support, box, new coefficients each step (parametric Clarabel)."""
+    from polyopt.sos import box_constraints
+    from polyopt.sos._monomials import monomials_up_to
+
+    out = {}
+    for n, deg in cases:
+        E = monomials_up_to(n, deg)
+        rng = np.random.default_rng(0)
+        c = 0.1 * rng.standard_normal(E.shape[0])
+        top = E.sum(axis=1) == deg
+        c[top] = np.abs(c[top])  # a coercive top-degree part, like a tracking cost
+        prob = parametric(Polynomial(E, c), n, box_constraints(n, -1.0, 1.0))
+        rows = []
+        for _ in range(steps):
+            prob.update(c * (1 + 0.01 * rng.standard_normal(c.size)))
+            t0 = time.perf_counter()
+            r = prob.solve()
+            rows.append((time.perf_counter() - t0, r.times["solve"], r.times["solver"], r.certificate.certified))
+        w, sv, rep, cert = (np.array(v) for v in zip(*rows))
+        out[f"n{n}_deg{deg}"] = {
+            "median_step_s": float(np.median(w)), "median_solve_wall_s": float(np.median(sv)),
+            "median_clarabel_reported_s": float(np.median(rep)),
+            "median_overhead_fraction": float(np.median((w - sv) / w)), "certified_steps": int(cert.sum()),
+            "steps": steps, "build_s": prob.build_time,
+        }
+    return out
+
+
 def chain_sparse_vs_dense(n: int, dense: bool) -> dict:
     f = chain_quartic(n, 0)
     t0 = time.perf_counter()
@@ -246,6 +275,8 @@ def main() -> None:
     print("warm scs n=12", json.dumps(out["targets"]["warm_scs_n12"], default=float), flush=True)
     out["targets"]["total_n12"] = target_total()
     print("total n=12", json.dumps(out["targets"]["total_n12"], default=float), flush=True)
+    out["targets"]["mpc_steps"] = target_mpc_steps()
+    print("mpc steps", out["targets"]["mpc_steps"], flush=True)
     out["targets"]["chain_n20"] = chain_sparse_vs_dense(20, dense=not args.quick)
     out["targets"]["chain_n60"] = chain_sparse_vs_dense(60, dense=False)
     print("chains", out["targets"]["chain_n20"], out["targets"]["chain_n60"], flush=True)

@@ -38,7 +38,8 @@ def test_term_sparsity_bound_below_dense_and_equal_on_chain():
     for res in (term, both):
         assert res.success
         assert res.bound <= dense.bound + 1e-6 * abs(dense.bound)
-        assert max(res.sizes["psd_blocks"]) <= max(dense.sizes["psd_blocks"])
+        # Smaller Gram blocks than the dense 28 x 28 moment matrix (C(6 + 2, 2) = 28).
+        assert max(res.sizes["psd_blocks"]) < max(dense.sizes["psd_blocks"]) == 28
     # TSSOS with block closure on this chain: the blocks recover the dense bound.
     assert abs(term.bound - dense.bound) <= 1e-6 * abs(dense.bound)
 
