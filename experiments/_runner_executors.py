@@ -111,6 +111,10 @@ class LocalExecutor:
             return "value", fut.result()
         except BrokenProcessPool as exc:
             return "lost", f"worker process died ({type(exc).__name__}: {exc})"
+        except Exception as exc:  # the run finished but its result could not come back
+            return "value", ("error", {
+                "reason": "exception", "traceback": "", "provenance": {},
+                "message": f"result not returned by the worker: {type(exc).__name__}: {exc}"})
 
     def recover(self) -> None:
         """Replace a broken pool by a fresh one."""

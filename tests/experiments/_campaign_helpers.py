@@ -33,21 +33,32 @@ def small_config(tmp_path: Path, samples: int = 6, horizon: float = 1.0,
 
 @dataclass(frozen=True)
 class CrashSettings:
-    """``mode``: "raise" (an exception while building) or "exit" (the worker process dies)."""
+    """``mode``: "raise" (an exception while building), "exit" (the worker process
+    dies) or "unpicklable" (runs, but its step info cannot travel back to the parent)."""
 
     mode: str = "raise"
 
 
 class Crash:
-    """A registered-by-the-test controller that never runs."""
+    """A controller registered by the tests, failing in the way ``mode`` says."""
 
     name = "crash"
 
     def __init__(self, context, settings: CrashSettings | None = None):
-        mode = (settings or CrashSettings()).mode
-        if mode == "exit":
+        self.mode = (settings or CrashSettings()).mode
+        self.period = context.delta_bar
+        if self.mode == "exit":
             os._exit(3)
-        raise RuntimeError("crash controller: deliberate failure")
+        if self.mode == "raise":
+            raise RuntimeError("crash controller: deliberate failure")
+
+    def reset(self, t0, q0) -> None:
+        pass
+
+    def __call__(self, t, q):
+        from polyopt.control import single_piece
+
+        return single_piece(self.period, [0.0, 0.0, 0.0], hook=lambda: None)
 
 
 CRASH_ENTRY = ("tests.experiments._campaign_helpers", "CrashSettings", "Crash")

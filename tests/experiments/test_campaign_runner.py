@@ -102,6 +102,16 @@ def test_a_dying_worker_fails_only_its_own_run(tmp_path, crash_controller):
         assert (r["status"], r["reason"]) == want, r
 
 
+def test_a_result_that_cannot_come_back_is_a_failed_run(tmp_path, crash_controller):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(small_config(tmp_path, samples=1, controllers='["crash"]').read_text()
+                   + '\n[set.controllers.crash]\nmode = "unpicklable"\n')
+    rep = run_campaign(cfg, tmp_path / "s", workers=1, mp_context="fork")
+    (row,) = read_index(rep.index)
+    assert (row["status"], row["reason"]) == ("failed", "exception")
+    assert row["message"].startswith("result not returned by the worker:")
+
+
 def test_a_store_in_use_is_refused(tmp_path):
     cfg = small_config(tmp_path, samples=1)
     with store_lock(tmp_path / "s"):
