@@ -13,6 +13,9 @@ from ._poly import Polynomial
 from ._problem import check_order, normalise
 from ._result import SOSResult
 from ._settings import Settings, Sparsity
+from ._solvers import Status
+
+_RETRY = (Status.OPTIMAL_INACCURATE, Status.NUMERICAL_ERROR, Status.ITERATION_LIMIT)
 from ._sympy import from_sympy_parametric
 
 
@@ -73,7 +76,18 @@ def minimize(objective, variables, constraints=(), order=None, sparsity=None, so
     f = prob.objective
     engine = Engine(prob.nvars, f.exponents, prob.ineqs, prob.eqs, d, sp, opts, f.coefficients)
     extra = {"build": (t1 - t0) + engine.build_time, "setup": engine.setup_time}
-    return engine.solve(f.coefficients, extra)
+    res = engine.solve(f.coefficients, extra)
+    if engine.relax.newton and res.status in _RETRY:
+        # A Newton-reduced basis can leave the SOS side without interior points
+        # (Rosenbrock): retry once on the full basis, keep it only if it is optimal.
+        full = Engine(prob.nvars, f.exponents, prob.ineqs, prob.eqs, d, sp,
+                      replace(opts, newton=False), f.coefficients)
+        again = full.solve(f.coefficients, {"build": extra["build"] + full.build_time,
+                                            "setup": extra["setup"] + full.setup_time})
+        if again.status == Status.OPTIMAL:
+            return replace(again, message=again.message + " (Newton-reduced basis solved inexactly; "
+                           "this is the full-basis re-solve.)")
+    return res
 
 
 class ParametricProblem:

@@ -64,6 +64,7 @@ class Relaxation:
     b: np.ndarray = field(init=False)
     _normal_lu: object = field(init=False, default=None, repr=False)
     cache: dict = field(init=False, default_factory=dict, repr=False)
+    newton: bool = field(init=False, default=False)
 
     def __post_init__(self):
         self.A = (-self.phi[:, 1:]).tocsc()
@@ -232,7 +233,9 @@ def build_relaxation(nvars, obj_exps, ineqs, eqs, order, *, correlative=False, t
     obj_pos = pos[entries.shape[0] : entries.shape[0] + obj_exps.shape[0]]
     phi = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), cols)), shape=(nrows, moments.shape[0]))
     nzero = sum(b.nrows for b in blocks if b.kind == "equality")
-    return Relaxation(nvars, order, moments, phi, nzero, blocks, cliques, obj_pos, MonomialIndex(moments))
+    relax = Relaxation(nvars, order, moments, phi, nzero, blocks, cliques, obj_pos, MonomialIndex(moments))
+    relax.newton = bool(newton and not ineqs and not eqs and len(cliques) == 1)
+    return relax
 
 
 def _assemble(specs, ineqs, eqs, nvars):
