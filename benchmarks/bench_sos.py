@@ -229,7 +229,7 @@ def target_mpc_steps(cases=((3, 4), (6, 4), (3, 6)), steps: int = 20) -> dict:
             t0 = time.perf_counter()
             r = prob.solve()
             rows.append((time.perf_counter() - t0, r.times["solve"], r.times["solver"], r.certificate.certified))
-        w, sv, rep, cert = (np.array(v) for v in zip(*rows))
+        w, sv, rep, cert = (np.array(v) for v in zip(*rows, strict=False))
         out[f"n{n}_deg{deg}"] = {
             "median_step_s": float(np.median(w)), "median_solve_wall_s": float(np.median(sv)),
             "median_clarabel_reported_s": float(np.median(rep)),

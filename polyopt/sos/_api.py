@@ -14,9 +14,9 @@ from ._problem import check_order, normalise
 from ._result import SOSResult
 from ._settings import Settings, Sparsity
 from ._solvers import Status
+from ._sympy import from_sympy_parametric
 
 _RETRY = (Status.OPTIMAL_INACCURATE, Status.NUMERICAL_ERROR, Status.ITERATION_LIMIT)
-from ._sympy import from_sympy_parametric
 
 
 def _settings(settings, solver) -> Settings:

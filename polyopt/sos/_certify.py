@@ -58,7 +58,7 @@ def box_from_constraints(nvars: int, ineqs) -> tuple[np.ndarray, np.ndarray]:
             continue
         i = int(used[0])
         c = np.zeros(3)
-        for row, a in zip(g.exponents, g.coefficients):
+        for row, a in zip(g.exponents, g.coefficients, strict=False):
             c[row[i]] += a
         if g.degree == 1 and c[1] != 0:
             root = -c[0] / c[1]

@@ -93,14 +93,14 @@ def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng) -> n
         N.append(U[pos])
     c = rng.uniform(0.5, 1.5, len(N))
     c /= c.sum()
-    _, Qs = sla.schur(sum(ci * Ni for ci, Ni in zip(c, N)), output="real")
+    _, Qs = sla.schur(sum(ci * Ni for ci, Ni in zip(c, N, strict=False)), output="real")
     return np.array([[Qs[:, j] @ Ni @ Qs[:, j] for Ni in N] for j in range(r)])
 
 
 def join_atoms(nvars, cliques, atoms, tol=1e-3, cap=256):
     """Full points whose restriction to every clique is one of that clique's atoms."""
     partial = [(np.full(nvars, np.nan))]
-    for c, A in zip(cliques, atoms):
+    for c, A in zip(cliques, atoms, strict=False):
         nxt = []
         for p in partial:
             for a in A:
@@ -125,7 +125,7 @@ def polish(x0, f, ineqs, eqs, box, box_only):
     if box is not None:
         x0 = np.clip(x0, box[0], box[1])
     if box_only:
-        bounds = list(zip(box[0], box[1])) if box is not None else None
+        bounds = list(zip(box[0], box[1], strict=False)) if box is not None else None
         res = _local_minimize(f, x0, jac=f.gradient, method="L-BFGS-B", bounds=bounds,
                               options={"maxiter": 200, "ftol": 1e-15, "gtol": 1e-10})
         return res.x if np.isfinite(res.fun) and res.fun <= f(x0) else x0

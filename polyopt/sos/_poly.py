@@ -214,7 +214,7 @@ class Polynomial:
                 pw.append(pw[-1] * q)
             powers.append(pw)
         out = Polynomial(np.zeros((0, m), dtype=np.int64), [], m)
-        for row, c in zip(self._exp, self._coef):
+        for row, c in zip(self._exp, self._coef, strict=False):
             term = Polynomial.constant(c, m)
             for i in np.flatnonzero(row):
                 term = term * powers[i][row[i]]

@@ -6,7 +6,6 @@ import numpy as np
 
 from ._extract import _flat_order, hl_atoms, join_atoms, moment_matrix, polish, violation
 
-
 #: At most this many joined atoms (lowest objective first) are polished and checked.
 MAX_ATOMS = 16
 #: Fallback start points polished (best projected objective first).
@@ -72,7 +71,7 @@ def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts):
     rng = np.random.default_rng(12345)
     dks = _clique_degrees(relax, ineqs, eqs)
     ranks, atoms, flat = [], [], True
-    for c, dk in zip(relax.cliques, dks):
+    for c, dk in zip(relax.cliques, dks, strict=False):
         s, r, M, basis = _flat_order(relax, y_full, c, dk, opts.rank_tol)
         ranks.append(r)
         A = hl_atoms(M, basis, s, r, c, rng) if s is not None else None

@@ -170,20 +170,20 @@ def _term_split(specs, obj_exps, ineqs, method, steps):
     for _ in range(max(1, steps)):
         index = MonomialIndex(support)
         blocks = []
-        for (kind, b, ci, k), m in zip(specs, mults):
+        for (kind, b, _ci, _k), m in zip(specs, mults, strict=False):
             if kind == "equality":
                 blocks.append([np.arange(b.shape[0])])
                 continue
             blocks.append(term_blocks(b, m.exponents, index, method))
         grown = [support]
-        for (kind, b, _, _), m, parts in zip(specs, mults, blocks):
+        for (kind, b, _, _), m, parts in zip(specs, mults, blocks, strict=False):
             if kind == "equality":
                 continue
             for p in parts:
                 grown.append(_psd_entries(b[p], m)[1])
         support = unique_rows(np.vstack(grown))
     out = []
-    for (kind, b, ci, k), parts in zip(specs, blocks):
+    for (kind, b, ci, k), parts in zip(specs, blocks, strict=False):
         if kind == "equality":
             out.append((kind, b, ci, k))
         else:

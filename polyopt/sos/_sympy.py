@@ -111,9 +111,9 @@ def to_sympy(poly: Polynomial, variables: Sequence) -> sympy.Expr:
     if len(vs) != poly.nvars:
         raise PolynomialInputError(f"`variables` must have {poly.nvars} symbols, got {len(vs)}.")
     out = sympy.Integer(0)
-    for row, c in zip(poly.exponents, poly.coefficients):
+    for row, c in zip(poly.exponents, poly.coefficients, strict=False):
         cc = sympy.Integer(int(c)) if float(c).is_integer() else sympy.Float(c)
-        out += cc * sympy.Mul(*[v**int(k) for v, k in zip(vs, row)])
+        out += cc * sympy.Mul(*[v**int(k) for v, k in zip(vs, row, strict=False)])
     return out
 
 

@@ -1,7 +1,6 @@
 """Statuses are mapped explicitly; inaccurate or failed solves never give a bound."""
 
 import numpy as np
-import pytest
 import sympy as sp
 
 from polyopt.sos import Settings, Status, minimize
