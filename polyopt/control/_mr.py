@@ -156,6 +156,15 @@ def local_A_d(model: MRDesignModelNumeric, K: np.ndarray, preset: models.Preset)
     return A_d
 
 
+def _design(context: ControlContext, settings: MRRegulationSettings):
+    """The design model and A_d (a matrix, or a function of omega for "local")."""
+    A_d = settings.matrix(context)
+    model = MRDesignModelNumeric(context.preset, context.delta_bar, settings.eccentric_design)
+    if settings.A_d == "local":
+        A_d = local_A_d(model, gain(context.A, context.B, settings.gain), context.preset)
+    return model, A_d
+
+
 class MRRegulation:
     """Multi-rate regulation: measured every delta = 2 delta_bar, two controls per period."""
 
@@ -165,12 +174,7 @@ class MRRegulation:
         self.settings = settings or MRRegulationSettings()
         self.context = context
         self.period = 2 * context.delta_bar
-        self.A_d = self.settings.matrix(context)
-        self.model = MRDesignModelNumeric(context.preset, context.delta_bar,
-                                          self.settings.eccentric_design)
-        if self.settings.A_d == "local":
-            self.A_d = local_A_d(self.model, gain(context.A, context.B, self.settings.gain),
-                                 context.preset)
+        self.model, self.A_d = _design(context, self.settings)
 
     def reset(self, t0: float, q0: np.ndarray) -> None:
         pass
@@ -208,12 +212,7 @@ class MRPlanner:
 
     def __init__(self, context: ControlContext, settings: MRRegulationSettings | None = None):
         self.settings = settings or MRRegulationSettings()
-        self.A_d = self.settings.matrix(context)
-        self.model = MRDesignModelNumeric(context.preset, context.delta_bar,
-                                          self.settings.eccentric_design)
-        if self.settings.A_d == "local":
-            self.A_d = local_A_d(self.model, gain(context.A, context.B, self.settings.gain),
-                                 context.preset)
+        self.model, self.A_d = _design(context, self.settings)
         self.delta_bar = context.delta_bar
 
     def plan(self, t: float, q: np.ndarray, n_steps: int) -> Plan:
