@@ -114,6 +114,25 @@ def _zeros(pr, m, order: int, delta: float):
             "limit_delta_to_0": [fmt(z) for z in sz.limit]}
 
 
+def _mr_decoupling(spec, pr, delta: float) -> dict:
+    """det of dq(k+1)/dU at (L2, U = 0, xi = 0).
+
+    For the design model dq(k+1)/dU = (delta/2) g^delta, so its determinant is
+    (delta/2)^6 det g^delta = (delta/2)^9; the exact MR map agrees to leading order.
+    """
+    import models
+    import numpy as np
+
+    from polyopt.codegen import compile_spec
+
+    cm = compile_spec(spec, delta=delta, jacobians=("U",))
+    q = np.array([models.l2_of(pr), 0, 0, 0, 0, 0])
+    args = [q] + [np.zeros(len(spec.params))] * (2 if spec.params else 0) + [np.zeros(6)]
+    J = cm.jacobians(*args)["U"]
+    return {"det": float(np.linalg.det(J)), "det_design": (delta / 2) ** 9,
+            "point": "L2, U = 0, xi = 0"}
+
+
 def _expression_block(args, obj) -> list:
     from polyopt.symbolic import to_latex, to_text
 
@@ -147,6 +166,8 @@ def run(args) -> int:
         model = spec.design_model()
         out["g_delta_det"] = str(model.det)
         out["g_delta_invertible"] = bool(model.invertible)
+    if spec.kind != "single-rate":
+        out["mr_decoupling"] = _mr_decoupling(spec, pr, delta)
     if want_eval:
         _evaluate(args, out, spec, m, obj, delta)
     if args.json:
@@ -244,22 +265,30 @@ def _print_text(args, out, obj) -> None:
               f"delta = {out['sampling_zeros']['delta']}; coordinates dx = x - L2")
     for line in _expression_block(args, obj):
         print(line)
+    ops = out.get("ops") or "n/a (polynomial)"
     print(f"terms: {out['terms']} (per component {out.get('terms_per_component')}); "
-          f"DAG ops: {out.get('ops')}")
+          f"DAG ops: {ops}")
     if "degree_in_controls" in out:
         print("degree in controls: " + ", ".join(f"{k}: {v}" for k, v in
                                                 out["degree_in_controls"].items()))
     if "degree" in out:
         print(f"total degree per component: {out['degree']}")
     rd = out["relative_degree"]
-    print(f"sampled relative degree of p = Cq: {tuple(rd['sampled'])}  ({rd['text']})")
+    sampled = tuple(">1" if r is None else r for r in rd["sampled"])
+    print(f"sampled relative degree of p = Cq (single-rate map, order {out['order'] or 'inf'}): "
+          f"{sampled}  ({rd['text']})")
     sz = out["sampling_zeros"]
+    zeros = (_fmt_zeros(sz["zeros"]) + f"; max |z| = {sz['max_modulus']:.6g}" if sz["zeros"]
+             else f"none (relative degree {tuple(sz['relative_degree'])})")
     print(f"sampling zeros of the linearised single-rate map at {sz['point']} (eta = "
-          f"{sz['eta']:.7g}), delta = {sz['delta']}, order {sz['order']}: "
-          f"{_fmt_zeros(sz['zeros'])}; max |z| = {sz['max_modulus']:.6g}; "
+          f"{sz['eta']:.7g}), delta = {sz['delta']}, order {sz['order']}: {zeros}; "
           f"delta -> 0 limit: {_fmt_zeros(sz['limit_delta_to_0'])}")
     if "g_delta_det" in out:
         print(f"det g^delta = {out['g_delta_det']}  (invertible: {out['g_delta_invertible']})")
+    if "mr_decoupling" in out:
+        mr = out["mr_decoupling"]
+        print(f"det dq(k+1)/dU at {mr['point']}: {mr['det']:.10g}  (design model: "
+              f"(delta/2)^6 det g^delta = (delta/2)^9 = {mr['det_design']:.10g})")
     if "value" in out:
         print(f"value: {out['value']}")
     print(f"derive_s: {out['derive_s']:.3f}  compile_s: {out['compile_s']:.3f}  "

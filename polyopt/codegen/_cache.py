@@ -87,8 +87,8 @@ class DiskCache:
             text = p.read_text(encoding="utf-8")
         except FileNotFoundError:
             return None
-        except OSError as exc:
-            self._reject(p, f"unreadable ({exc})")
+        except (OSError, UnicodeDecodeError) as exc:
+            self._reject(p, f"corrupt (unreadable: {exc})")
             return None
         reason = None
         try:

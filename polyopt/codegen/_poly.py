@@ -153,13 +153,12 @@ def polynomial_coefficients(obj, variables, params=(), *, name: str = "poly",
 
 def _from_polymap(pm: PolyMap, variables, params, name, cache) -> PolynomialMap:
     vi = [pm.index(v) for v in variables]
+    if pm.coefficient_symbols():
+        return _symbolic_coefficients(pm, vi, [], variables, params, name, cache)
     pi = [pm.index(p) for p in params]
     rest = [str(pm.variables[i]) for i in range(len(pm.variables)) if i not in vi + pi]
     if rest:
         raise SettingsError(f"generators {rest} are neither in `variables` nor in `params`.")
-    if pm.coefficient_symbols():
-        return _from_exprs(pm.as_matrix(), tuple(pm.variables[i] for i in vi),
-                           tuple(pm.variables[i] for i in pi), name, cache)
     dec = sorted({tuple(k[i] for i in vi) for c in pm.components for k in c})
     dec = sorted(set(dec) | {(0,) * len(vi)}, key=lambda e: (sum(e), e))
     par = sorted({tuple(k[i] for i in pi) for c in pm.components for k in c} | {(0,) * len(pi)},
@@ -180,6 +179,33 @@ def _from_polymap(pm: PolyMap, variables, params, name, cache) -> PolynomialMap:
                          porig if pi else np.zeros(0), np.array(pm.offset, dtype=float))
 
 
+def _symbolic_coefficients(pm: PolyMap, vi, pi, variables, params, name, cache):
+    """Coefficients that are SymPy expressions of ``params`` (e.g. of the state q)."""
+    rest = [str(pm.variables[i]) for i in range(len(pm.variables)) if i not in vi]
+    if rest:
+        raise SettingsError(f"generators {rest} are not in `variables`; with symbolic "
+                            "coefficients every generator must be a decision variable.")
+    dec = sorted({tuple(k[i] for i in vi) for c in pm.components for k in c} | {(0,) * len(vi)},
+                 key=lambda e: (sum(e), e))
+    drow = {e: r for r, e in enumerate(dec)}
+    C = sp.zeros(len(pm), len(dec))
+    for o, comp in enumerate(pm.components):
+        for k, c in comp.items():
+            C[o, drow[tuple(k[i] for i in vi)]] += c
+    return _compiled_coefficients(C, dec, variables, params, name, cache, pm.offset)
+
+
+def _compiled_coefficients(C, dec, variables, params, name, cache, offset=()):
+    extra = sorted(map(str, set().union(*[sp.sympify(c).free_symbols for c in C]) - set(params)))
+    if extra:
+        raise SettingsError(f"coefficients depend on {extra}, which are not in `params`.")
+    fn = compile_function(C, [params] if params else [], name=name, cache=cache)
+    coeff = (lambda th: fn(th)) if params else (lambda th: fn())
+    return PolynomialMap(tuple(str(v) for v in variables), tuple(str(p) for p in params),
+                         np.array(dec, dtype=int).reshape(len(dec), len(variables)),
+                         C.shape[0], coeff, np.zeros(0), np.array(offset, dtype=float))
+
+
 def _from_exprs(mat: sp.Matrix, variables, params, name, cache) -> PolynomialMap:
     terms = []
     for e in mat:
@@ -194,11 +220,4 @@ def _from_exprs(mat: sp.Matrix, variables, params, name, cache) -> PolynomialMap
     for o, t in enumerate(terms):
         for m, c in t:
             C[o, drow[m]] += c
-    extra = sorted(map(str, set().union(*[c.free_symbols for c in C]) - set(params)))
-    if extra:
-        raise SettingsError(f"coefficients depend on {extra}, which are not in `params`.")
-    fn = compile_function(C, [params] if params else [], name=name, cache=cache)
-    coeff = (lambda th: fn(th)) if params else (lambda th: fn())
-    return PolynomialMap(tuple(str(v) for v in variables), tuple(str(p) for p in params),
-                         np.array(dec, dtype=int).reshape(len(dec), len(variables)),
-                         len(terms), coeff)
+    return _compiled_coefficients(C, dec, variables, params, name, cache)

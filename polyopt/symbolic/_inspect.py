@@ -18,7 +18,7 @@ __all__ = ["to_text", "to_latex", "term_count", "degrees", "op_count", "MapStats
            "RelativeDegree", "sampled_relative_degree"]
 
 
-def _matrix(obj, original: bool = True) -> sp.Matrix:
+def _matrix(obj, original: bool = False) -> sp.Matrix:
     if isinstance(obj, SampledMap):
         return obj.expr
     if isinstance(obj, PolyMap):

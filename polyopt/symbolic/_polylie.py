@@ -167,7 +167,7 @@ class Horizon:
 
 
 def compose_maps(step: PolyMap, state, controls, n_steps: int, *, truncate_in=None,
-                 degree: int | None = None) -> Horizon:
+                 degree: int | None = None, state_degree: int | None = None) -> Horizon:
     """Compose a polynomial step map over a horizon, truncating after each step.
 
     ``q(k+i+1) = F(q(k+i), u(k+i))`` with ``q(k+i)`` a polynomial in ``q(k)`` and
@@ -188,6 +188,11 @@ def compose_maps(step: PolyMap, state, controls, n_steps: int, *, truncate_in=No
         (a control symbol stands for all its copies ``u(k+i)``).
     degree : int, optional
         Total degree ``D >= 0``.
+    state_degree : int, optional
+        A second bound: total degree in the initial state ``q(k)`` (the coefficients of
+        the ``U``-monomials are then polynomials of degree <= ``state_degree`` in
+        ``q(k)``).  Products are exact under both truncations (degrees add), so the
+        result is the truncation of the exact composition.
 
     Raises
     ------
@@ -197,6 +202,8 @@ def compose_maps(step: PolyMap, state, controls, n_steps: int, *, truncate_in=No
     n_steps = check_order(n_steps, "n_steps")
     if degree is not None:
         degree = check_degree(degree)
+    if state_degree is not None:
+        state_degree = check_degree(state_degree, "state_degree")
     state = check_symbols(state, "state", allow_empty=False)
     controls = check_symbols(controls, "controls", allow_empty=False)
     sidx = [step.index(s) for s in state]
@@ -209,7 +216,9 @@ def compose_maps(step: PolyMap, state, controls, n_steps: int, *, truncate_in=No
         truncate_in, "truncate_in")}
     mask = [i in marked for i in sidx] + [i in marked for _ in copies for i in cidx]
     mask += [i in marked for i in others]
-    tr = Trunc(tuple(mask) if truncate_in is not None else (True,) * len(gens), degree)
+    smask = tuple([True] * len(sidx) + [False] * (len(gens) - len(sidx)))
+    tr = Trunc(tuple(mask) if truncate_in is not None else (True,) * len(gens), degree,
+               smask if state_degree is not None else (), state_degree)
     n, ns, nc = len(gens), len(state), len(controls)
     q = [pvar(i, n) for i in range(ns)]
     extra = {i: pvar(ns + nc * n_steps + k, n) for k, i in enumerate(others)}
@@ -226,5 +235,6 @@ def compose_maps(step: PolyMap, state, controls, n_steps: int, *, truncate_in=No
         q = [ptruncate(pcompose(c, args, tr, n, cache), tr) for c in step.components]
         origin = tuple(o for o in step.origin if o[0] in gens)
         steps.append(PolyMap(gens, tuple(q), origin, step.offset,
-                             (("horizon_step", s + 1), ("degree", degree))))
+                             (("horizon_step", s + 1), ("degree", degree),
+                              ("state_degree", state_degree))))
     return Horizon(tuple(steps), tuple(gens[:ns]), copies)

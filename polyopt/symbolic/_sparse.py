@@ -20,15 +20,26 @@ __all__ = ["Trunc", "padd", "pscale", "pmul", "ppow", "pdiff", "pconst", "pvar",
 
 @dataclass(frozen=True)
 class Trunc:
-    """Truncate to total degree ``degree`` in the variables flagged by ``mask``."""
+    """Truncate to total degree ``degree`` in the variables flagged by ``mask``.
+
+    An optional second rule (``mask2``, ``degree2``) bounds another group of
+    variables at the same time (e.g. degree D in the controls and Dq in the state).
+    """
 
     mask: tuple
     degree: int | None
+    mask2: tuple = ()
+    degree2: int | None = None
 
     def deg(self, exps: tuple) -> int:
         return sum(e for e, m in zip(exps, self.mask) if m)
 
+    def deg2(self, exps: tuple) -> int:
+        return sum(e for e, m in zip(exps, self.mask2) if m)
+
     def keep(self, exps: tuple, extra: int = 0) -> bool:
+        if self.degree2 is not None and self.deg2(exps) > self.degree2:
+            return False
         return self.degree is None or self.deg(exps) <= self.degree + extra
 
 
@@ -79,7 +90,7 @@ def pscale(a: dict, s) -> dict:
 
 
 def ptruncate(a: dict, tr: Trunc | None, extra: int = 0) -> dict:
-    if tr is None or tr.degree is None:
+    if tr is None or (tr.degree is None and tr.degree2 is None):
         return a
     return {k: v for k, v in a.items() if tr.keep(k, extra)}
 
@@ -89,17 +100,20 @@ def pmul(a: dict, b: dict, tr: Trunc | None = None, extra: int = 0) -> dict:
     if len(a) > len(b):
         a, b = b, a
     out: dict = {}
-    limited = tr is not None and tr.degree is not None
+    limited = tr is not None and (tr.degree is not None or tr.degree2 is not None)
     if limited:
-        lim = tr.degree + extra
-        bd = [(kb, vb, tr.deg(kb)) for kb, vb in b.items()]
+        big = 1 << 60
+        lim = big if tr.degree is None else tr.degree + extra
+        lim2 = big if tr.degree2 is None else tr.degree2
+        d2 = tr.deg2 if tr.degree2 is not None else (lambda k: 0)
+        bd = [(kb, vb, tr.deg(kb), d2(kb)) for kb, vb in b.items()]
     for ka, va in a.items():
         if limited:
-            da = tr.deg(ka)
-            if da > lim:
+            da, da2 = tr.deg(ka), d2(ka)
+            if da > lim or da2 > lim2:
                 continue
-            for kb, vb, db in bd:
-                if da + db <= lim:
+            for kb, vb, db, db2 in bd:
+                if da + db <= lim and da2 + db2 <= lim2:
                     k = tuple(x + y for x, y in zip(ka, kb))
                     out[k] = out.get(k, 0.0) + va * vb
         else:
