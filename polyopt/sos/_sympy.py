@@ -59,6 +59,33 @@ def _as_poly(expr, variables: tuple, name: str, parameters: tuple = ()) -> sympy
     return poly
 
 
+def _fast_terms(expr, variables: tuple):
+    """Exponents and coefficients of an already expanded polynomial, or None.
+
+    Reads ``c * x1**k1 * ...`` terms directly (linear in the number of terms);
+    anything else (products of sums, non-numeric coefficients) returns None and
+    the caller falls back to ``sympy.Poly`` with expansion.
+    """
+    if not isinstance(expr, sympy.Expr):
+        return None
+    pos = {v: i for i, v in enumerate(variables)}
+    terms = expr.args if isinstance(expr, sympy.Add) else (expr,)
+    exps = np.zeros((len(terms), len(variables)), dtype=np.int64)
+    coefs = np.zeros(len(terms))
+    for k, term in enumerate(terms):
+        coeff, rest = term.as_coeff_Mul()
+        if not coeff.is_number or not coeff.is_real:
+            return None
+        coefs[k] = float(coeff)
+        for base, power in rest.as_powers_dict().items():
+            if base == 1:
+                continue
+            if base not in pos or not (power.is_Integer and power >= 0):
+                return None
+            exps[k, pos[base]] += int(power)
+    return exps, coefs
+
+
 def from_sympy(expr, variables: Sequence) -> Polynomial:
     """Convert a SymPy polynomial expression to a :class:`Polynomial`.
 
@@ -75,6 +102,9 @@ def from_sympy(expr, variables: Sequence) -> Polynomial:
         If ``expr`` is not a polynomial in ``variables`` (names the offending part).
     """
     vs = _check_symbols(variables)
+    fast = _fast_terms(expr, vs)
+    if fast is not None:
+        return Polynomial(fast[0], fast[1], len(vs))
     poly = _as_poly(expr, vs, "expr")
     terms = poly.terms()
     exp = np.array([t[0] for t in terms], dtype=np.int64).reshape(len(terms), len(vs))
@@ -133,6 +163,9 @@ def relation_to_constraint(rel, variables: tuple, name: str):
         raise PolynomialInputError(
             f"`{name}` must be a relation `expr >= 0`, `expr <= c` or `Eq(expr, c)`, got {rel!r}."
         )
+    fast = _fast_terms(expr, variables)
+    if fast is not None:
+        return Polynomial(fast[0], fast[1], len(variables)), kind
     poly = _as_poly(expr, variables, name)
     terms = poly.terms()
     exp = np.array([t[0] for t in terms], dtype=np.int64).reshape(len(terms), len(variables))
