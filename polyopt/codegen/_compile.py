@@ -17,7 +17,7 @@ from polyopt.errors import SettingsError
 
 from ._cache import resolve_cache
 from ._emit import emit_program
-from ._loader import build_namespace, pack_program, unpack_program
+from ._loader import SCALAR_ERRORS, build_namespace, pack_program, unpack_program
 
 __all__ = ["CompiledFunction", "compile_function"]
 
@@ -63,6 +63,7 @@ class CompiledFunction:
     _jac_fn: Any = field(default=None, repr=False)
     jacobian_groups: tuple = ()
     n_lines: int = 0
+    _scalar_fns: Any = field(default=None, repr=False)
 
     def _flat_args(self, args):
         if len(args) != len(self.groups):
@@ -81,8 +82,13 @@ class CompiledFunction:
                 raise ValueError(
                     f"{self.name}: an argument group of size {n} got an array of shape {a.shape}."
                 )
-            scalar = scalar and a.ndim == 1
-            flat.extend(a[..., i] for i in range(n))
+            if a.ndim == 1:
+                flat.extend(a.tolist())  # one point: Python floats (broadcast like scalars)
+            else:
+                scalar = False
+                flat.extend(a[..., i] for i in range(n))
+        if not scalar:  # NumPy semantics (inf/nan, not exceptions) for the 1-D groups too
+            flat = [np.float64(v) if isinstance(v, float) else v for v in flat]
         return flat, scalar
 
     def _stack(self, raw, scalar: bool, shape: tuple):
@@ -91,9 +97,20 @@ class CompiledFunction:
         out = np.broadcast_arrays(*[np.asarray(r, dtype=float) for r in raw])
         return np.stack(out, axis=-1).reshape(out[0].shape + shape)
 
+    def _run(self, which: int, numpy_fn, flat, scalar: bool):
+        """Evaluate; one point goes through the float variant (``math``) when available."""
+        if scalar and self._scalar_fns is not None:
+            try:
+                return self._scalar_fns[which](*flat)
+            except SCALAR_ERRORS:
+                pass  # e.g. a division by zero: NumPy gives inf/nan as the batch path does
+        if scalar:
+            flat = [np.float64(a) for a in flat]
+        return numpy_fn(*flat)
+
     def __call__(self, *args):
         flat, scalar = self._flat_args(args)
-        raw = self._fn(*flat)
+        raw = self._run(0, self._fn, flat, scalar)
         if not raw:
             return np.zeros(self.shape)
         return self._stack(raw, scalar, self.shape)
@@ -118,7 +135,7 @@ class CompiledFunction:
                 f"{self.name} was compiled without Jacobians; pass `jacobians=` to compile_function."
             )
         flat, scalar = self._flat_args(args)
-        raw = self._jac_fn(*flat)
+        raw = self._run(1, self._jac_fn, flat, scalar)
         n_out = int(np.prod(self.shape, dtype=int)) if self.shape else 1
         sizes = [len(self.groups[g]) for g in self.jacobian_groups]
         n_wrt = sum(sizes)
@@ -220,6 +237,8 @@ def function_from_payload(payload: dict, name: str, groups, shape, jac) -> Compi
     """A :class:`CompiledFunction` from a fresh or cached payload."""
     code = unpack_program(payload)
     ns = build_namespace(code, name)
+    sc = build_namespace(code, name, scalar=True)
     return CompiledFunction(name, tuple(groups), tuple(shape) if shape else (), payload["source"],
                             ns["value"], ns.get("value_and_jacobian"), tuple(jac),
-                            int(payload.get("n_lines", 0)))
+                            int(payload.get("n_lines", 0)),
+                            (sc["value"], sc.get("value_and_jacobian")))

@@ -4,13 +4,36 @@ from __future__ import annotations
 
 import base64
 import marshal
+import math
 import types
 
 import numpy as np
 
 from polyopt.errors import CacheError
 
-__all__ = ["pack_program", "unpack_program", "build_namespace"]
+__all__ = ["pack_program", "unpack_program", "build_namespace", "SCALAR_ERRORS"]
+
+#: What the float (``math``) variant may raise where NumPy would return inf/nan; the
+#: caller then re-evaluates with NumPy so that both variants give the same answer.
+SCALAR_ERRORS = (ValueError, ZeroDivisionError, OverflowError, TypeError)
+
+_MATH_NAMES = {"sqrt": "sqrt", "cos": "cos", "sin": "sin", "tan": "tan", "exp": "exp",
+               "log": "log", "arccos": "acos", "arcsin": "asin", "arctan": "atan",
+               "arctan2": "atan2", "cosh": "cosh", "sinh": "sinh", "tanh": "tanh",
+               "arccosh": "acosh", "arcsinh": "asinh", "arctanh": "atanh", "hypot": "hypot",
+               "expm1": "expm1", "log1p": "log1p", "log10": "log10", "log2": "log2",
+               "pi": "pi", "e": "e"}
+
+
+class _MathShim:
+    """Stands for ``numpy`` in the float variant: ``math`` functions where they exist."""
+
+    def __getattr__(self, name):
+        alias = _MATH_NAMES.get(name)
+        return getattr(math, alias) if alias else getattr(np, name)
+
+
+_MATH = _MathShim()
 
 _FILENAME = "<polyopt-codegen>"
 
@@ -38,9 +61,13 @@ def unpack_program(payload: dict) -> types.CodeType:
     return code
 
 
-def build_namespace(code: types.CodeType, name: str) -> dict:
-    """Execute the module code with ``numpy`` bound; returns its namespace."""
-    ns: dict = {"numpy": np, "__name__": f"polyopt_codegen_{name}"}
+def build_namespace(code: types.CodeType, name: str, *, scalar: bool = False) -> dict:
+    """Execute the module code with ``numpy`` bound; returns its namespace.
+
+    With ``scalar=True`` the name ``numpy`` is bound to a shim of ``math`` functions:
+    the same code then runs on Python floats, far faster for one point.
+    """
+    ns: dict = {"numpy": _MATH if scalar else np, "__name__": f"polyopt_codegen_{name}"}
     exec(code, ns)  # noqa: S102 - our own generated code
     if "value" not in ns:
         raise CacheError(f"generated code of {name} defines no `value` function.")

@@ -110,3 +110,21 @@ def test_bad_delta_and_jacobian_names_are_rejected():
         codegen.compile_map(S.sr_map(False, 1), delta=-0.1)
     with pytest.raises(SettingsError, match=r"`jacobians` must name argument groups"):
         codegen.compile_map(S.sr_map(False, 1), jacobians=("xi",))
+
+
+def test_single_point_float_path_equals_the_batch_path():
+    # one point runs through the math-module variant; it must agree with NumPy bit for bit
+    # up to libm differences (1 ulp), and fall back to NumPy where floats raise
+    cm = codegen.compile_map(S.sr_map(True, 3), delta=0.1)
+    q, u, xi, _ = _random_points(5, True)
+    batch_v, batch_j = cm.value_and_jacobians(q, xi, u)
+    for i in range(5):
+        v, j = cm.value_and_jacobians(q[i], xi[i], u[i])
+        np.testing.assert_allclose(v, batch_v[i], rtol=4e-16, atol=0)
+        np.testing.assert_allclose(j["q"], batch_j["q"][i], rtol=1e-14, atol=1e-300)
+    x = sp.Symbol("x")
+    f = codegen.compile_function(sp.Matrix([1 / x, sp.sqrt(x)]), [(x,)])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = f(np.array([0.0]))  # Python floats raise ZeroDivisionError; NumPy gives inf
+        assert np.isinf(out[0]) and out[1] == 0.0
+        assert np.isnan(f(np.array([-1.0]))[1])  # math.sqrt(-1) raises; NumPy gives nan
