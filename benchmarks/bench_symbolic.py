@@ -106,8 +106,8 @@ def batched(repeat: int) -> dict:
         return solve_ivp(lambda t, y: rhs1(y, xi, u[i]), (0, delta), q[i], method="DOP853",
                          rtol=tol, atol=tol).y[:, -1]
 
-    ref = np.array([solve_ivp(lambda t, y: rhs1(y, xi, u[i]), (0, delta), q[i], method="DOP853",
-                              rtol=1e-13, atol=1e-16).y[:, -1] for i in range(50)])
+    ref = np.array([solve_ivp(lambda t, y, i=i: rhs1(y, xi, u[i]), (0, delta), q[i],
+                              method="DOP853", rtol=1e-13, atol=1e-16).y[:, -1] for i in range(50)])
     map_err = float(np.abs(cm(q[:50], XI[:50], u[:50]) - ref).max())
     tol = map_err
     dop_err = float(np.abs(np.array([dop(i, tol) for i in range(50)]) - ref).max())

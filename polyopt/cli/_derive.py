@@ -47,9 +47,9 @@ def _floats(text: str, n: int, name: str) -> list:
 
 
 def _setup(args):
-    import models
     import sympy as sp
 
+    import models
     from polyopt.symbolic import MapSpec
 
     if args.order < 1:
@@ -94,10 +94,10 @@ def _relative_degree(m, spec, order):
 
 
 def _zeros(pr, m, order: int, delta: float):
-    import models
     import numpy as np
     import sympy as sp
 
+    import models
     from polyopt.codegen import linearize, sampling_zeros
 
     l2 = models.l2_of(pr)
@@ -120,9 +120,9 @@ def _mr_decoupling(spec, pr, delta: float) -> dict:
     For the design model dq(k+1)/dU = (delta/2) g^delta, so its determinant is
     (delta/2)^6 det g^delta = (delta/2)^9; the exact MR map agrees to leading order.
     """
-    import models
     import numpy as np
 
+    import models
     from polyopt.codegen import compile_spec
 
     cm = compile_spec(spec, delta=delta, jacobians=("U",))
@@ -181,7 +181,6 @@ def run(args) -> int:
 
 def _derived(args, spec, m, pr, delta):
     import models
-
     from polyopt.symbolic import taylor_expand
 
     mp = spec.derive()
@@ -191,7 +190,7 @@ def _derived(args, spec, m, pr, delta):
     l2 = models.l2_of(pr)
     variables = list(mp.state)
     point = [l2, 0, 0, 0, 0, 0]
-    for name, syms in mp.groups[1:]:
+    for _, syms in mp.groups[1:]:
         variables += list(syms)
         point += [0.0] * len(syms)
     free = set().union(*[e.free_symbols for e in mp.expr])

@@ -13,17 +13,20 @@ Cache
     :class:`DiskCache`, :func:`cache_dir` (``$POLYOPT_CACHE_DIR``).
 """
 
-from ._cache import DiskCache as DiskCache, cache_dir as cache_dir
-from ._compile import CompiledFunction as CompiledFunction, compile_function as compile_function
+from ._cache import DiskCache as DiskCache
+from ._cache import cache_dir as cache_dir
+from ._compile import CompiledFunction as CompiledFunction
+from ._compile import compile_function as compile_function
 from ._design import CompiledDesignModel as CompiledDesignModel
 from ._design import compile_design_model as compile_design_model
-from ._linear import (
-    SamplingZeros as SamplingZeros,
-    euler_frobenius_roots as euler_frobenius_roots,
-    lie_discretize as lie_discretize,
-    linearize as linearize,
-    sampling_zeros as sampling_zeros,
-    transmission_zeros as transmission_zeros,
-)
-from ._maps import CompiledMap as CompiledMap, compile_map as compile_map, compile_spec as compile_spec
-from ._poly import PolynomialMap as PolynomialMap, polynomial_coefficients as polynomial_coefficients
+from ._linear import SamplingZeros as SamplingZeros
+from ._linear import euler_frobenius_roots as euler_frobenius_roots
+from ._linear import lie_discretize as lie_discretize
+from ._linear import linearize as linearize
+from ._linear import sampling_zeros as sampling_zeros
+from ._linear import transmission_zeros as transmission_zeros
+from ._maps import CompiledMap as CompiledMap
+from ._maps import compile_map as compile_map
+from ._maps import compile_spec as compile_spec
+from ._poly import PolynomialMap as PolynomialMap
+from ._poly import polynomial_coefficients as polynomial_coefficients

@@ -73,7 +73,7 @@ class CompiledFunction:
             )
         flat = []
         scalar = True
-        for a, g in zip(args, self.groups):
+        for a, g in zip(args, self.groups, strict=False):
             a = np.asarray(a, dtype=float)
             n = len(g)
             if n == 1 and (a.ndim == 0 or a.shape[-1] != 1):
@@ -142,7 +142,7 @@ class CompiledFunction:
         value = self._stack(raw[:n_out], scalar, self.shape)
         jac = self._stack(raw[n_out:], scalar, self.shape + (n_wrt,))
         cuts = np.cumsum([0] + sizes)
-        return value, tuple(jac[..., a:b] for a, b in zip(cuts[:-1], cuts[1:]))
+        return value, tuple(jac[..., a:b] for a, b in zip(cuts[:-1], cuts[1:], strict=False))
 
     def jacobians(self, *args):
         """Only the Jacobians of :meth:`value_and_jacobians`."""

@@ -92,7 +92,7 @@ def emit_program(flat, inputs, wrt=(), *, cse: bool = True, bindings=()) -> Prog
         stage is CSE'd on its own; derivatives flow through them).
     """
     arg = [sp.Symbol(f"_a{i}") for i in range(len(inputs))]
-    sub = dict(zip(inputs, arg))
+    sub = dict(zip(inputs, arg, strict=False))
     gen = sp.numbered_symbols("_w")
     repl: list = []
     names = {a: f"_a{i}" for i, a in enumerate(arg)}

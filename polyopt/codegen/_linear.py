@@ -21,6 +21,7 @@ from polyopt.errors import SettingsError
 
 from ._compile import compile_function
 
+
 def check_order(order, name: str = "order") -> int:
     if isinstance(order, bool) or not isinstance(order, int) or order < 1:
         raise SettingsError(f"`{name}` must be an integer >= 1, got {order!r}.")

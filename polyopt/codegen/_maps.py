@@ -69,7 +69,7 @@ class CompiledMap:
     def value_and_jacobians(self, *args):
         """``F`` and a dict ``{name: dF/d(name)}`` (each ``(..., n, n_name)``)."""
         value, jacs = self.function.value_and_jacobians(*args)
-        return value, dict(zip(self.jacobian_names, jacs))
+        return value, dict(zip(self.jacobian_names, jacs, strict=False))
 
     def jacobians(self, *args) -> dict:
         """``{name: dF/d(name)}`` for :attr:`jacobian_names`."""

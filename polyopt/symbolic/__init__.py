@@ -14,35 +14,31 @@ Inspection
     :func:`map_stats`, :func:`sampled_relative_degree`.
 """
 
-from ._inspect import (
-    MapStats as MapStats,
-    RelativeDegree as RelativeDegree,
-    degrees as degrees,
-    map_stats as map_stats,
-    op_count as op_count,
-    sampled_relative_degree as sampled_relative_degree,
-    term_count as term_count,
-    to_latex as to_latex,
-    to_text as to_text,
-)
-from ._lie import (
-    DELTA as DELTA,
-    lie_derivative as lie_derivative,
-    lie_terms as lie_terms,
-    single_rate_map as single_rate_map,
-)
-from ._maps import MAP_KINDS as MAP_KINDS, SampledMap as SampledMap
-from ._multirate import (
-    MRDesignModel as MRDesignModel,
-    mr_design_model as mr_design_model,
-    multirate_map as multirate_map,
-    sub_instant_symbols as sub_instant_symbols,
-)
-from ._polylie import Horizon as Horizon, compose_maps as compose_maps, polynomial_map as polynomial_map
+from ._inspect import MapStats as MapStats
+from ._inspect import RelativeDegree as RelativeDegree
+from ._inspect import degrees as degrees
+from ._inspect import map_stats as map_stats
+from ._inspect import op_count as op_count
+from ._inspect import sampled_relative_degree as sampled_relative_degree
+from ._inspect import term_count as term_count
+from ._inspect import to_latex as to_latex
+from ._inspect import to_text as to_text
+from ._lie import DELTA as DELTA
+from ._lie import lie_derivative as lie_derivative
+from ._lie import lie_terms as lie_terms
+from ._lie import single_rate_map as single_rate_map
+from ._maps import MAP_KINDS as MAP_KINDS
+from ._maps import SampledMap as SampledMap
+from ._multirate import MRDesignModel as MRDesignModel
+from ._multirate import mr_design_model as mr_design_model
+from ._multirate import multirate_map as multirate_map
+from ._multirate import sub_instant_symbols as sub_instant_symbols
+from ._polylie import Horizon as Horizon
+from ._polylie import compose_maps as compose_maps
+from ._polylie import polynomial_map as polynomial_map
 from ._polymap import PolyMap as PolyMap
-from ._spec import MapSpec as MapSpec, fingerprint as fingerprint
-from ._taylor import (
-    deviation_symbols as deviation_symbols,
-    taylor_expand as taylor_expand,
-    truncate as truncate,
-)
+from ._spec import MapSpec as MapSpec
+from ._spec import fingerprint as fingerprint
+from ._taylor import deviation_symbols as deviation_symbols
+from ._taylor import taylor_expand as taylor_expand
+from ._taylor import truncate as truncate

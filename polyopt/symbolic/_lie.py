@@ -62,7 +62,7 @@ class _LieOperator:
     """
 
     def __init__(self, f: sp.Matrix, variables: tuple, time=None):
-        self.fmap = {x: fi for x, fi in zip(variables, f) if fi != 0}
+        self.fmap = {x: fi for x, fi in zip(variables, f, strict=False) if fi != 0}
         self.variables = set(variables)
         if time is not None:
             self.fmap[time] = sp.S.One

@@ -56,14 +56,14 @@ def multirate_map(field, state, controls, params=(), *, order: int,
     q = sr.state
     u1, u2 = sub_instant_symbols(controls, 1), sub_instant_symbols(controls, 2)
     x1, x2 = sub_instant_symbols(params, 1), sub_instant_symbols(params, 2)
-    first = base.xreplace({**dict(zip(controls, u1)), **dict(zip(params, x1))})
+    first = base.xreplace({**dict(zip(controls, u1, strict=False)), **dict(zip(params, x1, strict=False))})
     # q(k+1/2) is bound to symbols: the composition stays two small expressions
     mid = tuple(sp.Symbol(f"{s.name}^(1/2)", **s.assumptions0) for s in q)
-    sub2 = {**dict(zip(controls, u2)), **dict(zip(params, x2)), **dict(zip(q, mid))}
+    sub2 = {**dict(zip(controls, u2, strict=False)), **dict(zip(params, x2, strict=False)), **dict(zip(q, mid, strict=False))}
     if time is not None:
         sub2[time] = time + h
     second = base.xreplace(sub2)
-    bindings = tuple(zip(mid, first))
+    bindings = tuple(zip(mid, first, strict=False))
     groups = [("q", q)]
     if time is not None:
         groups.append(("t", (time,)))
@@ -146,8 +146,8 @@ def mr_design_model(f, B, state, controls, params=(), *,
         raise SettingsError(f"`B` must be constant, got symbols {sorted(map(str, B.free_symbols))}.")
     h = delta / 2
     x1, x2 = sub_instant_symbols(params, 1), sub_instant_symbols(params, 2)
-    f1 = f.xreplace(dict(zip(params, x1)))
-    f2 = f.xreplace(dict(zip(params, x2)))
+    f1 = f.xreplace(dict(zip(params, x1, strict=False)))
+    f2 = f.xreplace(dict(zip(params, x2, strict=False)))
     J2 = f2.jacobian(sp.Matrix(state))
     f_delta = f1 + f2 + h * (J2 * f1)
     g_delta = ((sp.eye(n) + h * J2) * B).row_join(B)
@@ -171,7 +171,7 @@ def _det_and_rank(g: sp.Matrix, delta: sp.Symbol):
     """
     fresh = {}
     abstract = sp.zeros(*g.shape)
-    for (i, j), e in zip([(i, j) for i in range(g.shape[0]) for j in range(g.shape[1])], g):
+    for (i, j), e in zip([(i, j) for i in range(g.shape[0]) for j in range(g.shape[1])], g, strict=False):
         if e.free_symbols - {delta}:
             fresh[(i, j)] = sp.Dummy(f"g{i}{j}")
             abstract[i, j] = fresh[(i, j)]

@@ -118,7 +118,7 @@ def _offset(field: PolyMap, state) -> tuple:
 def _degree_drop(comps, sidx, tr: Trunc) -> int:
     """How much one Lie derivative can lower the degree in the truncated variables."""
     drop = 0
-    for i, f in zip(sidx, comps):
+    for i, f in zip(sidx, comps, strict=False):
         m = pmindeg(f, tr)
         if m is not None:
             drop = max(drop, (1 if tr.mask[i] else 0) - m)
@@ -127,7 +127,7 @@ def _degree_drop(comps, sidx, tr: Trunc) -> int:
 
 def _lie(g: dict, comps, sidx, tr: Trunc, extra: int) -> dict:
     out: dict = {}
-    for i, f in zip(sidx, comps):
+    for i, f in zip(sidx, comps, strict=False):
         if f:
             d = pdiff(g, i)
             if d:

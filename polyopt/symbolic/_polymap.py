@@ -92,7 +92,7 @@ class PolyMap:
     def total_degree(self, variables=None) -> tuple:
         """Total degree of each component in ``variables`` (default: all generators)."""
         mask = self._mask(variables)
-        return tuple(max((sum(e for e, m in zip(k, mask) if m) for k in c), default=-1)
+        return tuple(max((sum(e for e, m in zip(k, mask, strict=False) if m) for k in c), default=-1)
                      for c in self.components)
 
     def _mask(self, variables) -> tuple:
@@ -127,7 +127,7 @@ class PolyMap:
         """
         rows = []
         for i, comp in enumerate(self.components):
-            e = sp.Add(*[_coeff_expr(c) * sp.Mul(*[v**k for v, k in zip(self.variables, ex) if k])
+            e = sp.Add(*[_coeff_expr(c) * sp.Mul(*[v**k for v, k in zip(self.variables, ex, strict=False) if k])
                          for ex, c in sorted(comp.items(), key=lambda kv: (sum(kv[0]), kv[0]))])
             if original and self.offset:
                 e = e + sp.Float(self.offset[i])

@@ -32,10 +32,10 @@ class Trunc:
     degree2: int | None = None
 
     def deg(self, exps: tuple) -> int:
-        return sum(e for e, m in zip(exps, self.mask) if m)
+        return sum(e for e, m in zip(exps, self.mask, strict=False) if m)
 
     def deg2(self, exps: tuple) -> int:
-        return sum(e for e, m in zip(exps, self.mask2) if m)
+        return sum(e for e, m in zip(exps, self.mask2, strict=False) if m)
 
     def keep(self, exps: tuple, extra: int = 0) -> bool:
         if self.degree2 is not None and self.deg2(exps) > self.degree2:
@@ -114,11 +114,11 @@ def pmul(a: dict, b: dict, tr: Trunc | None = None, extra: int = 0) -> dict:
                 continue
             for kb, vb, db, db2 in bd:
                 if da + db <= lim and da2 + db2 <= lim2:
-                    k = tuple(x + y for x, y in zip(ka, kb))
+                    k = tuple(x + y for x, y in zip(ka, kb, strict=False))
                     out[k] = out.get(k, 0.0) + va * vb
         else:
             for kb, vb in b.items():
-                k = tuple(x + y for x, y in zip(ka, kb))
+                k = tuple(x + y for x, y in zip(ka, kb, strict=False))
                 out[k] = out.get(k, 0.0) + va * vb
     return {k: v for k, v in out.items() if _nonzero(v)}
 

@@ -38,7 +38,7 @@ __all__ = ["taylor_expand", "truncate", "deviation_symbols"]
 def deviation_symbols(variables, point) -> tuple:
     """``d<name>`` for variables expanded about a nonzero value, else the variable."""
     out = []
-    for v, p in zip(variables, point):
+    for v, p in zip(variables, point, strict=False):
         out.append(v if to_coeff(p) == 0 else sp.Symbol(f"d{v.name}", **v.assumptions0))
     return tuple(out)
 
@@ -93,11 +93,11 @@ def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
         raise SettingsError(f"`deviations` must have {len(variables)} symbols, got {len(devs)}.")
     n = len(variables)
     tr = Trunc((True,) * n, degree)
-    ev = _JetEvaluator({v: pvar(i, n, p) for i, (v, p) in enumerate(zip(variables, point))}, n, tr)
+    ev = _JetEvaluator({v: pvar(i, n, p) for i, (v, p) in enumerate(zip(variables, point, strict=False))}, n, tr)
     for sym, e in bindings:
         ev.bind(sym, ev(e))
     comps = tuple(ev(e) for e in mat)
-    origin = tuple((d, v, float(to_coeff(p))) for d, v, p in zip(devs, variables, point)
+    origin = tuple((d, v, float(to_coeff(p))) for d, v, p in zip(devs, variables, point, strict=False)
                    if d != v)
     info = (("taylor", {"point": [float(to_coeff(p)) for p in point], "degree": degree}),)
     return PolyMap(devs, comps, origin, (), info)

@@ -97,6 +97,6 @@ def taylor_coefficients(field, q0, order):
 def directional_coefficients(fun, q0, v, degree):
     """Coefficients of t^k, k = 0..degree, of fun(q0 + t v) (a list of outputs)."""
     n = degree + 1
-    jets = [Jet(np.r_[a, b, np.zeros(n - 2)]) for a, b in zip(q0, v)]
+    jets = [Jet(np.r_[a, b, np.zeros(n - 2)]) for a, b in zip(q0, v, strict=False)]
     out = fun(jets)
     return np.array([o.c if isinstance(o, Jet) else Jet.const(o, n).c for o in out])

@@ -6,7 +6,7 @@ points at a temporary directory (see the conftests), never at the user's cache.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import sympy as sp
@@ -23,12 +23,12 @@ T0 = 0.7
 C_OUT = sp.eye(3).row_join(sp.zeros(3, 3))
 
 
-@lru_cache(maxsize=None)
+@cache
 def preset():
     return models.preset("paper")
 
 
-@lru_cache(maxsize=None)
+@cache
 def model(eccentric: bool):
     return models.er3bp_model(preset(), eccentric=eccentric)
 
@@ -37,14 +37,14 @@ def params(eccentric: bool) -> tuple:
     return model(eccentric).xi if eccentric else ()
 
 
-@lru_cache(maxsize=None)
+@cache
 def field(eccentric: bool) -> sp.Matrix:
     """f(q, xi) + B u (eccentric) or f(q, 0) + B u (circular)."""
     m = model(eccentric)
     return m.field_xi() if eccentric else m.circular_f + m.B * sp.Matrix(m.u)
 
 
-@lru_cache(maxsize=None)
+@cache
 def sr_map(eccentric: bool, order: int) -> symbolic.SampledMap:
     """Single-rate maps: order 5 derived once, lower orders from its Lie terms."""
     if order < 5:
@@ -53,19 +53,19 @@ def sr_map(eccentric: bool, order: int) -> symbolic.SampledMap:
     return symbolic.single_rate_map(field(eccentric), m.q, m.u, params(eccentric), order=5)
 
 
-@lru_cache(maxsize=None)
+@cache
 def compiled_sr(eccentric: bool, order: int, jac: bool = False) -> codegen.CompiledMap:
     """delta is an argument (last) of these compiled maps."""
     return codegen.compile_map(sr_map(eccentric, order), jacobians=None if jac else ())
 
 
-@lru_cache(maxsize=None)
+@cache
 def xi0(eccentric: bool) -> np.ndarray:
     m = model(eccentric)
     return np.array(sp.lambdify(m.t, list(m.xi_t))(T0), float)
 
 
-@lru_cache(maxsize=None)
+@cache
 def rhs(eccentric: bool):
     """The field through SymPy's own lambdify (independent of our code generator)."""
     m = model(eccentric)

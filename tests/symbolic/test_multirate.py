@@ -6,7 +6,7 @@ import sympy as sp
 
 from polyopt import codegen
 from polyopt.errors import SettingsError
-from polyopt.symbolic import MapSpec, mr_design_model, multirate_map, single_rate_map
+from polyopt.symbolic import MapSpec, mr_design_model, multirate_map
 
 from . import _shared as S
 

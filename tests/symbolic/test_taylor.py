@@ -140,7 +140,7 @@ def test_polynomial_lie_map_is_the_taylor_polynomial_of_the_lie_map(ecc):
     b = taylor_expand(S.sr_map(ecc, p).with_delta(delta), variables, point, D)
     assert a.variables == b.variables
     zero = (0,) * len(a.variables)
-    for i, (ca, cb) in enumerate(zip(a.components, b.components)):
+    for i, (ca, cb) in enumerate(zip(a.components, b.components, strict=False)):
         ca = dict(ca)
         ca[zero] = ca.get(zero, 0.0) + a.offset[i]  # (a) is in deviations: q(k+1) = q* + dq
         keys = set(ca) | set(cb)
@@ -179,9 +179,9 @@ def test_truncation_in_controls_after_each_step_is_exact():
     step, qs, us = _small_step()
     full = compose_maps(step, qs, us, 3)
     trunc = compose_maps(step, qs, us, 3, truncate_in=us, degree=2)
-    for a, b in zip(trunc.steps, full.steps):
+    for a, b in zip(trunc.steps, full.steps, strict=False):
         b2 = b.truncate(full.U, 2)
-        for ca, cb in zip(a.components, b2.components):
+        for ca, cb in zip(a.components, b2.components, strict=False):
             assert set(ca) == set(cb)
             assert max(abs(ca[k] - cb[k]) for k in ca) < 1e-14
     assert max(trunc.steps[-1].total_degree(trunc.U)) == 2
