@@ -153,7 +153,9 @@ def run(args) -> int:
                  "order": order if spec.kind != "mr-design" else None,
                  "groups": None, "derive_s": 0.0, "compile_s": 0.0, "cache_hit": False}
     want_eval = args.at is not None
-    need_symbolic = not args.json or args.component is not None or args.truncate_degree is not None
+    # with --json and --at the compiled map may come from the cache without deriving
+    need_symbolic = (not args.json or not want_eval or args.component is not None
+                     or args.truncate_degree is not None)
     obj = None
     if need_symbolic:
         t0 = time.perf_counter()

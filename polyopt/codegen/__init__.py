@@ -8,6 +8,7 @@ Functions
     :func:`compile_spec` (derive on a cache miss only),
     :func:`compile_design_model` (``f^delta``, ``g^delta`` of the MR design model),
     :func:`polynomial_coefficients` (exponent matrix + coefficient function),
+    :func:`horizon_polynomial` (the PolyNMPC predictions in U with coefficients in q(k)),
     :func:`sampling_zeros` and :func:`lie_discretize` (linear analysis at a point).
 Cache
     :class:`DiskCache`, :func:`cache_dir` (``$POLYOPT_CACHE_DIR``).
@@ -29,4 +30,6 @@ from ._maps import CompiledMap as CompiledMap
 from ._maps import compile_map as compile_map
 from ._maps import compile_spec as compile_spec
 from ._poly import PolynomialMap as PolynomialMap
+from ._poly import horizon_polynomial as horizon_polynomial
+from ._poly import monomials as monomials
 from ._poly import polynomial_coefficients as polynomial_coefficients

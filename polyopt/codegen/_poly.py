@@ -20,7 +20,7 @@ from polyopt.symbolic import Horizon, PolyMap, SampledMap
 
 from ._compile import compile_function
 
-__all__ = ["PolynomialMap", "polynomial_coefficients", "monomials"]
+__all__ = ["PolynomialMap", "polynomial_coefficients", "monomials", "horizon_polynomial"]
 
 
 def monomials(x: np.ndarray, exponents: np.ndarray) -> np.ndarray:
@@ -221,3 +221,57 @@ def _from_exprs(mat: sp.Matrix, variables, params, name, cache) -> PolynomialMap
         for m, c in t:
             C[o, drow[m]] += c
     return _compiled_coefficients(C, dec, variables, params, name, cache)
+
+
+def horizon_polynomial(field, state, controls, point, *, field_degree: int, order: int,
+                       delta: float, n_steps: int, degree: int,
+                       state_degree: int | None = None, outputs=None) -> PolynomialMap:
+    """PolyNMPC predictions ``q(k+1..k+n_p)`` as polynomials in ``U`` with coefficients in ``q(k)``.
+
+    The pipeline of the paper's eq. (polynmpc): the field ``f(q) + B u`` expanded about
+    ``point`` (e.g. L2) to total degree ``field_degree`` in ``(q - q*, u)``; its Lie map
+    of ``order`` at ``delta``; composed over ``n_steps`` with truncation to total degree
+    ``degree`` in ``U`` (and ``state_degree`` in ``q(k) - q*``) after each step.
+
+    Parameters
+    ----------
+    field : Matrix (n, 1)
+        ``f(q) + B u`` (no other symbols).
+    state, controls : sequences of Symbol
+    point : sequence of n floats
+        Expansion point ``q*`` (the controls are expanded about 0).
+    field_degree, order, n_steps, degree : int
+    delta : float
+    state_degree : int, optional
+        Default ``degree``: the prediction is then exact to the truncation in both.
+    outputs : sequence of int, optional
+        Components kept at each step (e.g. ``(0, 1, 2)`` for the positions ``C q``).
+
+    Returns
+    -------
+    PolynomialMap
+        Variables ``U`` (``m n_p``), parameters the original ``q(k)``; component
+        ``i * len(outputs) + r`` is output ``r`` at step ``i + 1`` (absolute, ``q*`` added).
+
+    Examples
+    --------
+    ``P = horizon_polynomial(f, q, u, (L2, 0, 0, 0, 0, 0), field_degree=3, order=2,
+    delta=0.1, n_steps=3, degree=2)``; then ``P.coefficients(q_k)`` has shape
+    ``(18, P.n_terms)`` and ``P(U, q_k)`` the 18 predicted states.
+    """
+    from polyopt.symbolic import compose_maps, polynomial_map, taylor_expand
+
+    state, controls = tuple(state), tuple(controls)
+    full = tuple(point) + (0.0,) * len(controls)
+    f = taylor_expand(field, state + controls, full, field_degree)
+    n = len(state)
+    step = polynomial_map(f, f.variables[:n], order=order, delta=delta)
+    hz = compose_maps(step, f.variables[:n], f.variables[n:], n_steps,
+                      truncate_in=f.variables[n:], degree=degree,
+                      state_degree=degree if state_degree is None else state_degree)
+    stacked = hz.stacked
+    if outputs is not None:
+        keep = [i * n + r for i in range(n_steps) for r in outputs]
+        stacked = PolyMap(stacked.variables, tuple(stacked.components[k] for k in keep),
+                          stacked.origin, tuple(stacked.offset[k] for k in keep))
+    return polynomial_coefficients(stacked, hz.U, state)

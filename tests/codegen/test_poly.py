@@ -105,3 +105,17 @@ def test_parameters_must_cover_the_generators():
     pm = codegen.polynomial_coefficients(hz, hz.U, m.q)
     with pytest.raises(SettingsError, match=r"`params` must have shape \(\.\.\., 6\)"):
         pm.coefficients(np.zeros(3))
+
+
+def test_horizon_polynomial_equals_the_step_by_step_pipeline():
+    m = S.model(False)
+    x0 = models.l2_of(S.preset())
+    P = codegen.horizon_polynomial(S.field(False), m.q, m.u, (x0, 0, 0, 0, 0, 0), field_degree=3,
+                                   order=2, delta=0.1, n_steps=2, degree=2, state_degree=3,
+                                   outputs=(0, 1, 2))
+    _, _, hz = _polynmpc(n_p=2)
+    full = codegen.polynomial_coefficients(hz, hz.U, m.q)
+    U = np.array([0.01, -0.02, 0.03, 0.0, 0.02, -0.01])
+    want = full(U, S.Q0)[[0, 1, 2, 6, 7, 8]]  # positions C q at steps 1 and 2
+    np.testing.assert_allclose(P(U, S.Q0), want, rtol=1e-14)
+    assert P.n_out == 6 and P.variables[0] == "u_1^(0)"
