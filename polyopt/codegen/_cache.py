@@ -85,7 +85,7 @@ class DiskCache:
         p = self.path(key)
         try:
             text = p.read_text(encoding="utf-8")
-        except FileNotFoundError:
+        except (FileNotFoundError, NotADirectoryError):
             return None
         except (OSError, UnicodeDecodeError) as exc:
             self._reject(p, f"corrupt (unreadable: {exc})")
@@ -151,6 +151,15 @@ class DiskCache:
         except OSError as exc:
             raise CacheError(f"cannot write cache entry {p}: {exc}") from exc
         return p
+
+    def try_store(self, key: str, payload: dict) -> Path | None:
+        """:meth:`store`, but an unwritable cache only warns (the result is still used)."""
+        try:
+            return self.store(key, payload)
+        except CacheError as exc:
+            _log.warning(str(exc))
+            warnings.warn(f"{exc}; continuing without caching.", CacheWarning, stacklevel=3)
+            return None
 
     def clear(self) -> int:
         """Remove every entry; returns how many were removed."""

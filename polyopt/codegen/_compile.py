@@ -101,7 +101,10 @@ class CompiledFunction:
         """Evaluate; one point goes through the float variant (``math``) when available."""
         if scalar and self._scalar_fns is not None:
             try:
-                return self._scalar_fns[which](*flat)
+                raw = self._scalar_fns[which](*flat)
+                # a negative base under a fractional power is complex for Python floats
+                if not any(type(r) is complex for r in raw):
+                    return raw
             except SCALAR_ERRORS:
                 pass  # e.g. a division by zero: NumPy gives inf/nan as the batch path does
         if scalar:
@@ -204,7 +207,7 @@ def compile_function(exprs, groups: Sequence[Sequence[sp.Symbol]], *, name: str 
             return function_from_payload(hit, name, groups, shape, jac)
     payload = build_payload(flat, groups, jac, cse=cse)
     if store is not None:
-        store.store(key, payload)
+        store.try_store(key, payload)
     return function_from_payload(payload, name, groups, shape, jac)
 
 

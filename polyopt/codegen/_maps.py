@@ -160,7 +160,7 @@ def load_or_build(store, key: str, build):
         return payload, True
     payload = build()
     if store is not None:
-        store.store(key, payload)
+        store.try_store(key, payload)
     return payload, False
 
 
@@ -225,7 +225,7 @@ def compile_map(mp: SampledMap, *, delta: float | None = None, jacobians=None, c
         payload["compile_s"] = time.perf_counter() - tc
         payload["stats"] = _stats(mp, payload)
         if store is not None:
-            store.store(key, payload)
+            store.try_store(key, payload)
     return _compiled(payload, mp.kind, names, groups, jac_names, delta, mp.order, hit, t0, key,
                      name or mp.kind)
 
@@ -261,7 +261,7 @@ def compile_spec(spec: MapSpec, *, delta: float | None = None, jacobians=None, c
         payload.update(derive_s=derive_s, compile_s=time.perf_counter() - tc,
                        stats=_stats(mp, payload))
         if store is not None:
-            store.store(key, payload)
+            store.try_store(key, payload)
     return _compiled(payload, spec.kind, names, groups, jac_names, delta, spec.order, hit, t0,
                      key, name or spec.kind)
 

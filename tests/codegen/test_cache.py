@@ -129,3 +129,12 @@ def test_concurrent_processes_share_the_cache(tmp_path):
     assert len(files) == 2 and all(f.endswith(".json") for f in files)
     for f in files:
         json.loads((tmp_path / "shared" / f).read_text())
+
+
+def test_unwritable_cache_warns_and_still_compiles(tmp_path, monkeypatch):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("POLYOPT_CACHE_DIR", str(blocker / "cache"))  # cannot be created
+    with pytest.warns(CacheWarning, match="cannot write cache entry"):
+        cm = codegen.compile_spec(_spec(), delta=0.1)
+    assert cm(np.array([0.3, -0.2]), 0.1).shape == (2,)

@@ -128,3 +128,6 @@ def test_single_point_float_path_equals_the_batch_path():
         out = f(np.array([0.0]))  # Python floats raise ZeroDivisionError; NumPy gives inf
         assert np.isinf(out[0]) and out[1] == 0.0
         assert np.isnan(f(np.array([-1.0]))[1])  # math.sqrt(-1) raises; NumPy gives nan
+        g = codegen.compile_function(sp.Matrix([x ** sp.Rational(1, 3)]), [(x,)])
+        assert np.isnan(g(np.array([-8.0]))[0])  # (-8.0)**(1/3) is complex in Python; NumPy: nan
+        assert g(np.array([8.0]))[0] == pytest.approx(2.0, rel=1e-15)
