@@ -263,7 +263,7 @@ def horizon_polynomial(field, state, controls, point, *, field_degree: int, orde
 
     state, controls = tuple(state), tuple(controls)
     full = tuple(point) + (0.0,) * len(controls)
-    f = taylor_expand(field, state + controls, full, field_degree)
+    f = taylor_expand(field, state + controls, full, field_degree, allow_absent=True)
     n = len(state)
     step = polynomial_map(f, f.variables[:n], order=order, delta=delta)
     hz = compose_maps(step, f.variables[:n], f.variables[n:], n_steps,

@@ -44,7 +44,7 @@ def deviation_symbols(variables, point) -> tuple:
 
 
 def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
-                  bindings=()) -> PolyMap:
+                  bindings=(), allow_absent: bool = False) -> PolyMap:
     """Taylor polynomial of ``exprs`` about ``point`` to total degree ``degree``.
 
     Parameters
@@ -62,6 +62,9 @@ def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
     bindings : sequence of (Symbol, Expr)
         Intermediate values ``exprs`` refers to (taken from ``exprs`` when it is a
         :class:`SampledMap`), expanded first.
+    allow_absent : bool
+        Accept variables that do not occur (e.g. the position of a double
+        integrator); by default such a variable is reported as a likely mistake.
 
     Returns
     -------
@@ -81,7 +84,8 @@ def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
         bindings = exprs.bindings
         exprs = exprs.expr
     mat = as_column(exprs, "exprs")
-    _check_present(variables, list(mat) + [e for _, e in bindings])
+    if not allow_absent:
+        _check_present(variables, list(mat) + [e for _, e in bindings])
     point = tuple(point)
     if len(point) != len(variables):
         raise SettingsError(

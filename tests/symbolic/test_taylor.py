@@ -186,3 +186,15 @@ def test_truncation_in_controls_after_each_step_is_exact():
             assert max(abs(ca[k] - cb[k]) for k in ca) < 1e-14
     assert max(trunc.steps[-1].total_degree(trunc.U)) == 2
     assert max(full.steps[-1].total_degree(full.U)) > 2
+
+
+def test_polynomial_map_with_symbolic_delta_is_exact_for_a_double_integrator():
+    # x'' = u: x(k+1) = x + delta v + delta^2/2 u (closed form); delta stays a generator
+    x, v, u, d = sp.symbols("x v u delta")
+    f = taylor_expand([v, u], [x, v, u], [0.0, 0.0, 0.0], 1, allow_absent=True)
+    mp = polynomial_map(f, [x, v], order=3, delta=d)
+    got = mp.as_matrix()
+    assert sp.expand(got[0] - (x + d * v + d**2 / 2 * u)) == 0
+    assert sp.expand(got[1] - (v + d * u)) == 0
+    with pytest.raises(SettingsError, match=r"`order` must be an integer >= 1"):
+        polynomial_map(f, [x, v], order=0, delta=d)
