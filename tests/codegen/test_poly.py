@@ -24,7 +24,8 @@ def test_closed_form_coefficients():
 
 
 def test_map_truncated_in_controls_with_the_state_as_parameter():
-    # the order-3 map is polynomial of degree 2 in u, so its degree-2 truncation in u is exact:
+    # the order-3 map is affine in u (u^2 first appears in L^5 q of the RTBP: it needs a
+    # u-term that still depends on v), so its degree-2 truncation in u is exact:
     # p(u; q) = F(q, u) for any q and u; coefficients are compiled functions of q
     mp = S.sr_map(False, 3).with_delta(0.1)
     m = S.model(False)
