@@ -47,9 +47,9 @@ def _floats(text: str, n: int, name: str) -> list:
 
 
 def _setup(args):
-    import models
     import sympy as sp
 
+    import models
     from polyopt.symbolic import MapSpec
 
     if args.order < 1:
@@ -94,10 +94,10 @@ def _relative_degree(m, spec, order):
 
 
 def _zeros(pr, m, order: int, delta: float):
-    import models
     import numpy as np
     import sympy as sp
 
+    import models
     from polyopt.codegen import linearize, sampling_zeros
 
     l2 = models.l2_of(pr)
@@ -112,6 +112,25 @@ def _zeros(pr, m, order: int, delta: float):
             "zeros": [fmt(z) for z in sz.zeros], "max_modulus": sz.max_modulus,
             "relative_degree": list(sz.relative_degree),
             "limit_delta_to_0": [fmt(z) for z in sz.limit]}
+
+
+def _mr_decoupling(spec, pr, delta: float) -> dict:
+    """det of dq(k+1)/dU at (L2, U = 0, xi = 0).
+
+    For the design model dq(k+1)/dU = (delta/2) g^delta, so its determinant is
+    (delta/2)^6 det g^delta = (delta/2)^9; the exact MR map agrees to leading order.
+    """
+    import numpy as np
+
+    import models
+    from polyopt.codegen import compile_spec
+
+    cm = compile_spec(spec, delta=delta, jacobians=("U",))
+    q = np.array([models.l2_of(pr), 0, 0, 0, 0, 0])
+    args = [q] + [np.zeros(len(spec.params))] * (2 if spec.params else 0) + [np.zeros(6)]
+    J = cm.jacobians(*args)["U"]
+    return {"det": float(np.linalg.det(J)), "det_design": (delta / 2) ** 9,
+            "point": "L2, U = 0, xi = 0"}
 
 
 def _expression_block(args, obj) -> list:
@@ -134,7 +153,9 @@ def run(args) -> int:
                  "order": order if spec.kind != "mr-design" else None,
                  "groups": None, "derive_s": 0.0, "compile_s": 0.0, "cache_hit": False}
     want_eval = args.at is not None
-    need_symbolic = not args.json or args.component is not None or args.truncate_degree is not None
+    # with --json and --at the compiled map may come from the cache without deriving
+    need_symbolic = (not args.json or not want_eval or args.component is not None
+                     or args.truncate_degree is not None)
     obj = None
     if need_symbolic:
         t0 = time.perf_counter()
@@ -147,6 +168,8 @@ def run(args) -> int:
         model = spec.design_model()
         out["g_delta_det"] = str(model.det)
         out["g_delta_invertible"] = bool(model.invertible)
+    if spec.kind != "single-rate":
+        out["mr_decoupling"] = _mr_decoupling(spec, pr, delta)
     if want_eval:
         _evaluate(args, out, spec, m, obj, delta)
     if args.json:
@@ -160,7 +183,6 @@ def run(args) -> int:
 
 def _derived(args, spec, m, pr, delta):
     import models
-
     from polyopt.symbolic import taylor_expand
 
     mp = spec.derive()
@@ -170,7 +192,7 @@ def _derived(args, spec, m, pr, delta):
     l2 = models.l2_of(pr)
     variables = list(mp.state)
     point = [l2, 0, 0, 0, 0, 0]
-    for name, syms in mp.groups[1:]:
+    for _, syms in mp.groups[1:]:
         variables += list(syms)
         point += [0.0] * len(syms)
     free = set().union(*[e.free_symbols for e in mp.expr])
@@ -244,22 +266,30 @@ def _print_text(args, out, obj) -> None:
               f"delta = {out['sampling_zeros']['delta']}; coordinates dx = x - L2")
     for line in _expression_block(args, obj):
         print(line)
+    ops = out.get("ops") or "n/a (polynomial)"
     print(f"terms: {out['terms']} (per component {out.get('terms_per_component')}); "
-          f"DAG ops: {out.get('ops')}")
+          f"DAG ops: {ops}")
     if "degree_in_controls" in out:
         print("degree in controls: " + ", ".join(f"{k}: {v}" for k, v in
                                                 out["degree_in_controls"].items()))
     if "degree" in out:
         print(f"total degree per component: {out['degree']}")
     rd = out["relative_degree"]
-    print(f"sampled relative degree of p = Cq: {tuple(rd['sampled'])}  ({rd['text']})")
+    sampled = tuple(">1" if r is None else r for r in rd["sampled"])
+    print(f"sampled relative degree of p = Cq (single-rate map, order {out['order'] or 'inf'}): "
+          f"{sampled}  ({rd['text']})")
     sz = out["sampling_zeros"]
+    zeros = (_fmt_zeros(sz["zeros"]) + f"; max |z| = {sz['max_modulus']:.6g}" if sz["zeros"]
+             else f"none (relative degree {tuple(sz['relative_degree'])})")
     print(f"sampling zeros of the linearised single-rate map at {sz['point']} (eta = "
-          f"{sz['eta']:.7g}), delta = {sz['delta']}, order {sz['order']}: "
-          f"{_fmt_zeros(sz['zeros'])}; max |z| = {sz['max_modulus']:.6g}; "
+          f"{sz['eta']:.7g}), delta = {sz['delta']}, order {sz['order']}: {zeros}; "
           f"delta -> 0 limit: {_fmt_zeros(sz['limit_delta_to_0'])}")
     if "g_delta_det" in out:
         print(f"det g^delta = {out['g_delta_det']}  (invertible: {out['g_delta_invertible']})")
+    if "mr_decoupling" in out:
+        mr = out["mr_decoupling"]
+        print(f"det dq(k+1)/dU at {mr['point']}: {mr['det']:.10g}  (design model: "
+              f"(delta/2)^6 det g^delta = (delta/2)^9 = {mr['det_design']:.10g})")
     if "value" in out:
         print(f"value: {out['value']}")
     print(f"derive_s: {out['derive_s']:.3f}  compile_s: {out['compile_s']:.3f}  "

@@ -20,7 +20,7 @@ from polyopt.symbolic import Horizon, PolyMap, SampledMap
 
 from ._compile import compile_function
 
-__all__ = ["PolynomialMap", "polynomial_coefficients", "monomials"]
+__all__ = ["PolynomialMap", "polynomial_coefficients", "monomials", "horizon_polynomial"]
 
 
 def monomials(x: np.ndarray, exponents: np.ndarray) -> np.ndarray:
@@ -153,13 +153,12 @@ def polynomial_coefficients(obj, variables, params=(), *, name: str = "poly",
 
 def _from_polymap(pm: PolyMap, variables, params, name, cache) -> PolynomialMap:
     vi = [pm.index(v) for v in variables]
+    if pm.coefficient_symbols():
+        return _symbolic_coefficients(pm, vi, [], variables, params, name, cache)
     pi = [pm.index(p) for p in params]
     rest = [str(pm.variables[i]) for i in range(len(pm.variables)) if i not in vi + pi]
     if rest:
         raise SettingsError(f"generators {rest} are neither in `variables` nor in `params`.")
-    if pm.coefficient_symbols():
-        return _from_exprs(pm.as_matrix(), tuple(pm.variables[i] for i in vi),
-                           tuple(pm.variables[i] for i in pi), name, cache)
     dec = sorted({tuple(k[i] for i in vi) for c in pm.components for k in c})
     dec = sorted(set(dec) | {(0,) * len(vi)}, key=lambda e: (sum(e), e))
     par = sorted({tuple(k[i] for i in pi) for c in pm.components for k in c} | {(0,) * len(pi)},
@@ -180,6 +179,33 @@ def _from_polymap(pm: PolyMap, variables, params, name, cache) -> PolynomialMap:
                          porig if pi else np.zeros(0), np.array(pm.offset, dtype=float))
 
 
+def _symbolic_coefficients(pm: PolyMap, vi, pi, variables, params, name, cache):
+    """Coefficients that are SymPy expressions of ``params`` (e.g. of the state q)."""
+    rest = [str(pm.variables[i]) for i in range(len(pm.variables)) if i not in vi]
+    if rest:
+        raise SettingsError(f"generators {rest} are not in `variables`; with symbolic "
+                            "coefficients every generator must be a decision variable.")
+    dec = sorted({tuple(k[i] for i in vi) for c in pm.components for k in c} | {(0,) * len(vi)},
+                 key=lambda e: (sum(e), e))
+    drow = {e: r for r, e in enumerate(dec)}
+    C = sp.zeros(len(pm), len(dec))
+    for o, comp in enumerate(pm.components):
+        for k, c in comp.items():
+            C[o, drow[tuple(k[i] for i in vi)]] += c
+    return _compiled_coefficients(C, dec, variables, params, name, cache, pm.offset)
+
+
+def _compiled_coefficients(C, dec, variables, params, name, cache, offset=()):
+    extra = sorted(map(str, set().union(*[sp.sympify(c).free_symbols for c in C]) - set(params)))
+    if extra:
+        raise SettingsError(f"coefficients depend on {extra}, which are not in `params`.")
+    fn = compile_function(C, [params] if params else [], name=name, cache=cache)
+    coeff = (lambda th: fn(th)) if params else (lambda th: fn())
+    return PolynomialMap(tuple(str(v) for v in variables), tuple(str(p) for p in params),
+                         np.array(dec, dtype=int).reshape(len(dec), len(variables)),
+                         C.shape[0], coeff, np.zeros(0), np.array(offset, dtype=float))
+
+
 def _from_exprs(mat: sp.Matrix, variables, params, name, cache) -> PolynomialMap:
     terms = []
     for e in mat:
@@ -194,11 +220,58 @@ def _from_exprs(mat: sp.Matrix, variables, params, name, cache) -> PolynomialMap
     for o, t in enumerate(terms):
         for m, c in t:
             C[o, drow[m]] += c
-    extra = sorted(map(str, set().union(*[c.free_symbols for c in C]) - set(params)))
-    if extra:
-        raise SettingsError(f"coefficients depend on {extra}, which are not in `params`.")
-    fn = compile_function(C, [params] if params else [], name=name, cache=cache)
-    coeff = (lambda th: fn(th)) if params else (lambda th: fn())
-    return PolynomialMap(tuple(str(v) for v in variables), tuple(str(p) for p in params),
-                         np.array(dec, dtype=int).reshape(len(dec), len(variables)),
-                         len(terms), coeff)
+    return _compiled_coefficients(C, dec, variables, params, name, cache)
+
+
+def horizon_polynomial(field, state, controls, point, *, field_degree: int, order: int,
+                       delta: float, n_steps: int, degree: int,
+                       state_degree: int | None = None, outputs=None) -> PolynomialMap:
+    """PolyNMPC predictions ``q(k+1..k+n_p)`` as polynomials in ``U`` with coefficients in ``q(k)``.
+
+    The pipeline of the paper's eq. (polynmpc): the field ``f(q) + B u`` expanded about
+    ``point`` (e.g. L2) to total degree ``field_degree`` in ``(q - q*, u)``; its Lie map
+    of ``order`` at ``delta``; composed over ``n_steps`` with truncation to total degree
+    ``degree`` in ``U`` (and ``state_degree`` in ``q(k) - q*``) after each step.
+
+    Parameters
+    ----------
+    field : Matrix (n, 1)
+        ``f(q) + B u`` (no other symbols).
+    state, controls : sequences of Symbol
+    point : sequence of n floats
+        Expansion point ``q*`` (the controls are expanded about 0).
+    field_degree, order, n_steps, degree : int
+    delta : float
+    state_degree : int, optional
+        Default ``degree``: the prediction is then exact to the truncation in both.
+    outputs : sequence of int, optional
+        Components kept at each step (e.g. ``(0, 1, 2)`` for the positions ``C q``).
+
+    Returns
+    -------
+    PolynomialMap
+        Variables ``U`` (``m n_p``), parameters the original ``q(k)``; component
+        ``i * len(outputs) + r`` is output ``r`` at step ``i + 1`` (absolute, ``q*`` added).
+
+    Examples
+    --------
+    ``P = horizon_polynomial(f, q, u, (L2, 0, 0, 0, 0, 0), field_degree=3, order=2,
+    delta=0.1, n_steps=3, degree=2)``; then ``P.coefficients(q_k)`` has shape
+    ``(18, P.n_terms)`` and ``P(U, q_k)`` the 18 predicted states.
+    """
+    from polyopt.symbolic import compose_maps, polynomial_map, taylor_expand
+
+    state, controls = tuple(state), tuple(controls)
+    full = tuple(point) + (0.0,) * len(controls)
+    f = taylor_expand(field, state + controls, full, field_degree, allow_absent=True)
+    n = len(state)
+    step = polynomial_map(f, f.variables[:n], order=order, delta=delta)
+    hz = compose_maps(step, f.variables[:n], f.variables[n:], n_steps,
+                      truncate_in=f.variables[n:], degree=degree,
+                      state_degree=degree if state_degree is None else state_degree)
+    stacked = hz.stacked
+    if outputs is not None:
+        keep = [i * n + r for i in range(n_steps) for r in outputs]
+        stacked = PolyMap(stacked.variables, tuple(stacked.components[k] for k in keep),
+                          stacked.origin, tuple(stacked.offset[k] for k in keep))
+    return polynomial_coefficients(stacked, hz.U, state)

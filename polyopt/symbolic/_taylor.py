@@ -38,13 +38,13 @@ __all__ = ["taylor_expand", "truncate", "deviation_symbols"]
 def deviation_symbols(variables, point) -> tuple:
     """``d<name>`` for variables expanded about a nonzero value, else the variable."""
     out = []
-    for v, p in zip(variables, point):
+    for v, p in zip(variables, point, strict=False):
         out.append(v if to_coeff(p) == 0 else sp.Symbol(f"d{v.name}", **v.assumptions0))
     return tuple(out)
 
 
 def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
-                  bindings=()) -> PolyMap:
+                  bindings=(), allow_absent: bool = False) -> PolyMap:
     """Taylor polynomial of ``exprs`` about ``point`` to total degree ``degree``.
 
     Parameters
@@ -62,6 +62,9 @@ def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
     bindings : sequence of (Symbol, Expr)
         Intermediate values ``exprs`` refers to (taken from ``exprs`` when it is a
         :class:`SampledMap`), expanded first.
+    allow_absent : bool
+        Accept variables that do not occur (e.g. the position of a double
+        integrator); by default such a variable is reported as a likely mistake.
 
     Returns
     -------
@@ -81,7 +84,8 @@ def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
         bindings = exprs.bindings
         exprs = exprs.expr
     mat = as_column(exprs, "exprs")
-    _check_present(variables, list(mat) + [e for _, e in bindings])
+    if not allow_absent:
+        _check_present(variables, list(mat) + [e for _, e in bindings])
     point = tuple(point)
     if len(point) != len(variables):
         raise SettingsError(
@@ -93,11 +97,11 @@ def taylor_expand(exprs, variables, point, degree: int, *, deviations=None,
         raise SettingsError(f"`deviations` must have {len(variables)} symbols, got {len(devs)}.")
     n = len(variables)
     tr = Trunc((True,) * n, degree)
-    ev = _JetEvaluator({v: pvar(i, n, p) for i, (v, p) in enumerate(zip(variables, point))}, n, tr)
+    ev = _JetEvaluator({v: pvar(i, n, p) for i, (v, p) in enumerate(zip(variables, point, strict=False))}, n, tr)
     for sym, e in bindings:
         ev.bind(sym, ev(e))
     comps = tuple(ev(e) for e in mat)
-    origin = tuple((d, v, float(to_coeff(p))) for d, v, p in zip(devs, variables, point)
+    origin = tuple((d, v, float(to_coeff(p))) for d, v, p in zip(devs, variables, point, strict=False)
                    if d != v)
     info = (("taylor", {"point": [float(to_coeff(p)) for p in point], "degree": degree}),)
     return PolyMap(devs, comps, origin, (), info)
