@@ -69,7 +69,7 @@ class GainSettings:
     def __post_init__(self) -> None:
         if self.method not in ("place", "lqr"):
             raise SettingsError(f"`gain` must be 'place' or 'lqr', got {self.method!r}.")
-        for name, n, pos in (("poles", 6, False), ("q_weight", 6, True), ("r_weight", 3, True)):
+        for name, n in (("poles", 6), ("q_weight", 6), ("r_weight", 3)):
             v = tuple(float(x) for x in getattr(self, name))
             if len(v) != n or not all(np.isfinite(v)):
                 raise SettingsError(f"`{name}` must hold {n} finite numbers, got {getattr(self, name)!r}.")

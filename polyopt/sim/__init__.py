@@ -1,10 +1,13 @@
 """The plant, the sampled-data closed loop and the KPIs (``../shared/DESIGN.md``, sim)."""
 
-from ._kpi import KPI_NAMES as KPI_NAMES, kpis as kpis, sampled_controls as sampled_controls
-from ._loop import (
-    STATUSES as STATUSES,
-    LoopSettings as LoopSettings,
-    SimResult as SimResult,
-    simulate as simulate,
-)
-from ._plant import Body as Body, Impact as Impact, Plant as Plant, PlantSettings as PlantSettings
+from ._kpi import KPI_NAMES as KPI_NAMES
+from ._kpi import kpis as kpis
+from ._kpi import sampled_controls as sampled_controls
+from ._loop import STATUSES as STATUSES
+from ._loop import LoopSettings as LoopSettings
+from ._loop import SimResult as SimResult
+from ._loop import simulate as simulate
+from ._plant import Body as Body
+from ._plant import Impact as Impact
+from ._plant import Plant as Plant
+from ._plant import PlantSettings as PlantSettings

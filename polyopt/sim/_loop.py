@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
+from polyopt.control import Controller, ControlPlan
 from polyopt.errors import IntegrationError, SettingsError
 
 from ._plant import Plant
-from polyopt.control import ControlPlan, Controller
 
 __all__ = ["LoopSettings", "SimResult", "simulate", "STATUSES"]
 
@@ -144,7 +144,7 @@ def _check_plan(plan, period: float, tol: float, m: int) -> None:
         raise ValueError(
             f"the control plan covers {plan.duration!r}, expected the controller period {period!r}."
         )
-    for d, u in plan.pieces:
+    for _, u in plan.pieces:
         if u.shape != (m,):
             raise ValueError(f"a plan piece has u of shape {u.shape}, expected ({m},).")
 

@@ -5,7 +5,7 @@ import pytest
 
 import experiments
 import models
-from polyopt.control import ControlContext, MRMPC, MRMPCSettings, MRRegulationSettings
+from polyopt.control import MRMPC, ControlContext, MRMPCSettings, MRRegulationSettings
 from polyopt.errors import SettingsError
 from polyopt.mpc import NLPSettings, solve_nlp
 

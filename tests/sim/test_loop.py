@@ -1,6 +1,5 @@
 """The closed loop: saturation, divergence statuses, zero-order hold."""
 
-import math
 
 import numpy as np
 import pytest
