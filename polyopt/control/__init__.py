@@ -1,29 +1,33 @@
 """Sampled-data controllers behind one protocol (``../shared/DESIGN.md``, control)."""
 
 from ._context import ControlContext as ControlContext
-from ._fl import FeedbackLinearisation as FeedbackLinearisation
-from ._fl import FLSettings as FLSettings
-from ._gains import AUTHORS_POLES as AUTHORS_POLES
-from ._gains import GainSettings as GainSettings
-from ._gains import gain as gain
-from ._gains import lqr as lqr
-from ._gains import place as place
-from ._mr import MRDesignModelNumeric as MRDesignModelNumeric
-from ._mr import MRPlanner as MRPlanner
-from ._mr import MRRegulation as MRRegulation
-from ._mr import MRRegulationSettings as MRRegulationSettings
-from ._mr import Plan as Plan
-from ._mr import mr_feedback as mr_feedback
-from ._mrmpc import MRMPC as MRMPC
-from ._mrmpc import MRMPCSettings as MRMPCSettings
-from ._mrmpc import circular_prediction_map as circular_prediction_map
-from ._protocol import Controller as Controller
-from ._protocol import ControlPlan as ControlPlan
-from ._protocol import single_piece as single_piece
-from ._registry import CONTROLLERS as CONTROLLERS
-from ._registry import build_controller as build_controller
-from ._registry import controller_names as controller_names
-from ._registry import settings_class as settings_class
-from ._registry import settings_from_mapping as settings_from_mapping
-from ._regulation import Regulation as Regulation
-from ._regulation import RegulationSettings as RegulationSettings
+from ._fl import FeedbackLinearisation as FeedbackLinearisation, FLSettings as FLSettings
+from ._gains import (
+    AUTHORS_POLES as AUTHORS_POLES,
+    GainSettings as GainSettings,
+    gain as gain,
+    lqr as lqr,
+    place as place,
+)
+from ._protocol import ControlPlan as ControlPlan, Controller as Controller, single_piece as single_piece
+from ._registry import (
+    CONTROLLERS as CONTROLLERS,
+    build_controller as build_controller,
+    controller_names as controller_names,
+    settings_class as settings_class,
+    settings_from_mapping as settings_from_mapping,
+)
+from ._regulation import Regulation as Regulation, RegulationSettings as RegulationSettings
+from ._mr import (
+    MRDesignModelNumeric as MRDesignModelNumeric,
+    MRPlanner as MRPlanner,
+    MRRegulation as MRRegulation,
+    MRRegulationSettings as MRRegulationSettings,
+    Plan as Plan,
+    mr_feedback as mr_feedback,
+)
+from ._mrmpc import (
+    MRMPC as MRMPC,
+    MRMPCSettings as MRMPCSettings,
+    circular_prediction_map as circular_prediction_map,
+)
