@@ -163,3 +163,10 @@ def test_worked_example_plans_400_valid_runs():
     assert {r.scenario.controller for r in plan.runs} == {"regulation", "fl"}
     assert all(r.scenario.srp and r.scenario.u_max == 0.55 for r in plan.runs)
     assert experiments.default_store(plan.campaign).name == "scenario3-injection-mc"
+
+
+@pytest.mark.parametrize("path", sorted(experiments.CONFIG_DIR.glob("campaign_*.toml")),
+                         ids=lambda p: p.stem)
+def test_every_shipped_campaign_plans(path):
+    plan = plan_campaign(load_campaign(path))
+    assert len(plan) == plan.points > 0  # no duplicate points in the shipped examples
