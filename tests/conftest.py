@@ -1,6 +1,8 @@
 """Suite-wide fixtures."""
 
+import atexit
 import os
+import shutil
 import tempfile
 
 import pytest
@@ -10,6 +12,7 @@ import pytest
 # so that module-level code and subprocesses see it too.
 _CACHE = tempfile.mkdtemp(prefix="polyopt-test-cache-")
 os.environ["POLYOPT_CACHE_DIR"] = _CACHE
+atexit.register(shutil.rmtree, _CACHE, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
