@@ -31,3 +31,9 @@ from ._mrmpc import (
     MRMPCSettings as MRMPCSettings,
     circular_prediction_map as circular_prediction_map,
 )
+from ._polynmpc import (
+    PolyNMPC as PolyNMPC,
+    PolyNMPCSettings as PolyNMPCSettings,
+    polynmpc_ocp as polynmpc_ocp,
+    polynomial_prediction_map as polynomial_prediction_map,
+)

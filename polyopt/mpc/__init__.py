@@ -12,3 +12,14 @@ from ._nlp import (
     solve_nlp as solve_nlp,
 )
 from ._ocp import SOLVER_STATUSES as SOLVER_STATUSES, OCPSolution as OCPSolution, TrackingOCP as TrackingOCP
+from ._poly_jets import Basis as Basis, ProductTable as ProductTable, ShiftTable as ShiftTable
+from ._poly_map import FD_STEP as FD_STEP, PolynomialStepMap as PolynomialStepMap, map_taylor as map_taylor
+from ._poly_truncate import PolyAlgebra as PolyAlgebra, TruncatedPrediction as TruncatedPrediction
+from ._sos_route import (
+    BOX_FORMS as BOX_FORMS,
+    SOS_STATUS_MAP as SOS_STATUS_MAP,
+    SOSRoute as SOSRoute,
+    SOSRouteSettings as SOSRouteSettings,
+    box_matrix as box_matrix,
+    solve_sos as solve_sos,
+)

@@ -1,0 +1,289 @@
+"""PolyNMPC: nonlinear MPC on a polynomial prediction, solved by the SOS engine.
+
+Every delta_bar the controller solves (paper eqs. generalMPC and polynmpc, squared
+norms, no terminal ingredients)
+
+    min_U  sum_{i=1..n_p} ||nu(k+i) - C q(k+i)||^2_Q + ||u(k+i-1)||^2_R,  lb <= u <= ub,
+
+with C = [I 0], nu the quasi-halo reference of eq. (6) as absolute positions, and the
+prediction q(k+i) the circular single-rate map of Lie order p, as a polynomial of
+degree D in the stacked controls U (the state q(k) a parameter of its
+coefficients).  The box enters as the Putinar constraints of eq. polyBox_constraints.
+The SDP is compiled once (``polyopt.mpc.SOSRoute``) and re-solved with new
+coefficients; the first control of the extracted minimiser is applied.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+import models
+from polyopt import codegen, symbolic
+from polyopt.errors import SettingsError
+from polyopt.mpc import (
+    NLPSettings,
+    PolynomialStepMap,
+    SOSRoute,
+    SOSRouteSettings,
+    TrackingOCP,
+    box_matrix,
+    solve_nlp,
+)
+
+from ._context import ControlContext
+from ._protocol import ControlPlan
+
+__all__ = ["PolyNMPCSettings", "PolyNMPC", "polynomial_prediction_map", "polynmpc_ocp",
+           "EXPANSIONS", "ROUTES", "POLY_FALLBACKS"]
+
+EXPANSIONS = ("state", "l2")
+ROUTES = ("sos", "nlp")
+POLY_FALLBACKS = ("polish", "previous", "zero")
+
+
+def _posint(v, name: str) -> None:
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise SettingsError(f"`{name}` must be an integer >= 1, got {v!r}.")
+
+
+def _triple(v, name: str, *, allow_inf: bool, low=None) -> tuple | None:
+    if v is None:
+        return None
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        v = (v, v, v)
+    if not isinstance(v, (tuple, list)) or len(v) != 3 or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) or math.isnan(x) for x in v):
+        raise SettingsError(f"`{name}` must be a number or 3 numbers, got {v!r}.")
+    if not allow_inf and any(not math.isfinite(x) for x in v):
+        raise SettingsError(f"`{name}` must hold finite numbers, got {v!r}.")
+    if low is not None and any(x < low for x in v):
+        raise SettingsError(f"`{name}` must hold numbers >= {low}, got {v!r}.")
+    return tuple(float(x) for x in v)
+
+
+@dataclass(frozen=True)
+class PolyNMPCSettings:
+    """Settings of PolyNMPC.
+
+    Parameters
+    ----------
+    n_p : int
+        Prediction horizon (default 2: 6 SDP variables, ~0.1 s per solve on 2 busy
+        cores; n_p = 3 takes seconds per SDP, see benchmarks/RESULTS.md).
+    d : int
+        Taylor degree of the vector field in (q - L2, u) for ``expansion = "l2"``
+        (ignored for "state").
+    p : int
+        Lie-series order of the single-rate map (eq. Fd).
+    D : int
+        Total degree of the truncated prediction in U (>= 1); the cost has degree 2D.
+    expansion : {"state", "l2"}
+        "state" (default): the exact order-p Lie map, truncated in U along the nominal
+        rollout from the measured state (D <= 2; second derivatives by central
+        differences).  "l2": the polynomial model of degree d about L2 (the paper's
+        "polynomial approximation of the CRTBP model"); its error grows to ~1e-2 per
+        step on the orbit (k = 0.1), see benchmarks/RESULTS.md.
+    q_weight, r_weight : number or 3 numbers
+        Diagonals of Q (positions) and R.  Default Q = 1e3 I (the authors' CasADi
+        position weight) and R = 0.1 I (the paper's printed R).
+    lb, ub : number or 3 numbers, optional
+        Box on every control; default -u_max, u_max of the scenario (none if inf).
+    order : int, optional
+        Relaxation order (>= D); default D.
+    solver : {"clarabel", "scs", "mosek"}
+        Conic solver of the SOS route.
+    route : {"sos", "nlp"}
+        Solve each step by the SOS route (default) or by the local NLP route.
+    box_form : {"linear", "quadratic", "both"}
+        Putinar constraints of the box (see ``polyopt.mpc.SOSRouteSettings``).
+    center : {"zero", "previous"}
+        Truncate about U = 0 (default) or about the shifted previous solution.
+    fallback : {"polish", "previous", "zero"}
+        When the SDP is not solved or the extraction is not certified: a local NLP
+        polish (``nlp_solver`` from the extracted point and from the shifted previous
+        solution, the better one), or the shifted previous solution, or zero.  A
+        failed polish falls back to the previous solution, then to zero.
+    nlp_solver, max_iter : NLP settings of the polish and of ``route = "nlp"``.
+    tol : float
+        SOS solver tolerance.
+    """
+
+    n_p: int = 2
+    d: int = 4
+    p: int = 3
+    D: int = 2
+    expansion: str = "state"
+    q_weight: tuple = (1e3, 1e3, 1e3)
+    r_weight: tuple = (0.1, 0.1, 0.1)
+    lb: tuple | None = None
+    ub: tuple | None = None
+    order: int | None = None
+    solver: str = "clarabel"
+    route: str = "sos"
+    box_form: str = "linear"
+    center: str = "zero"
+    fallback: str = "polish"
+    nlp_solver: str = "gn"
+    max_iter: int = 100
+    tol: float = 1e-8
+
+    def __post_init__(self) -> None:
+        for name in ("n_p", "d", "p"):
+            _posint(getattr(self, name), name)
+        route = self.sos_settings()  # validates D, order, solver, box_form, tol
+        if self.expansion not in EXPANSIONS:
+            raise SettingsError(f"`expansion` must be one of {list(EXPANSIONS)}, got {self.expansion!r}.")
+        if self.expansion == "state" and route.D > 2:
+            raise SettingsError(f"`D` must be <= 2 with expansion = 'state' (second derivatives of the "
+                                f"Lie map by differences), got D = {route.D}; use expansion = 'l2'.")
+        for name, low in (("q_weight", 0.0), ("r_weight", 0.0)):
+            object.__setattr__(self, name, _triple(getattr(self, name), name, allow_inf=False, low=low))
+        if min(self.r_weight) <= 0:
+            raise SettingsError(f"`r_weight` must be > 0 (R positive definite), got {self.r_weight!r}.")
+        for name in ("lb", "ub"):
+            object.__setattr__(self, name, _triple(getattr(self, name), name, allow_inf=True))
+        if self.lb is not None and self.ub is not None:
+            box_matrix(1, self.lb, self.ub)  # lb <= ub, one clear error
+        for name, allowed in (("route", ROUTES), ("center", ("zero", "previous")),
+                              ("fallback", POLY_FALLBACKS)):
+            if getattr(self, name) not in allowed:
+                raise SettingsError(f"`{name}` must be one of {list(allowed)}, got {getattr(self, name)!r}.")
+        NLPSettings(self.nlp_solver, self.max_iter)  # validates nlp_solver, max_iter
+
+    def sos_settings(self) -> SOSRouteSettings:
+        return SOSRouteSettings(D=self.D, order=self.order, solver=self.solver,
+                                box_form=self.box_form, tol=self.tol)
+
+    def box(self, u_max: float) -> tuple[np.ndarray, np.ndarray]:
+        """(lb, ub): the explicit box, else -u_max, u_max of the scenario."""
+        lb = np.full(3, -u_max) if self.lb is None else np.array(self.lb)
+        ub = np.full(3, u_max) if self.ub is None else np.array(self.ub)
+        box_matrix(1, lb, ub)
+        return lb, ub
+
+
+def polynomial_prediction_map(preset: models.Preset, delta_bar: float, d: int, p: int
+                              ) -> PolynomialStepMap:
+    """The circular single-rate map of Lie order p on the degree-d Taylor field about L2.
+
+    ``f(q, 0) + B u`` is expanded to total degree d in (q - L2, u)
+    (``symbolic.taylor_expand``), its Lie map of order p truncated exactly to total
+    degree d (``symbolic.polynomial_map``), and the result turned into coefficient
+    arrays (``codegen.polynomial_coefficients``).
+    """
+    m = models.er3bp_model(preset, eccentric=False, srp=False)
+    L2 = models.l2_of(preset)
+    gens = list(m.q) + list(m.u)
+    f = symbolic.taylor_expand(m.circular_field(), gens, [L2] + [0.0] * 8, d)
+    step = symbolic.polynomial_map(f, f.variables[:6], order=p, delta=delta_bar, degree=d)
+    pm = codegen.polynomial_coefficients(step, gens, ())
+    origin = np.array([L2, 0, 0, 0, 0, 0], dtype=float)
+    return PolynomialStepMap(6, 3, float(delta_bar), pm.exponents, pm.coefficients(), origin,
+                             description=f"Taylor degree {d} about L2, Lie order {p}")
+
+
+def polynmpc_ocp(context: ControlContext, settings: PolyNMPCSettings) -> TrackingOCP:
+    """The PolyNMPC tracking OCP (C = [I 0], the chosen prediction map and box)."""
+    s = settings
+    if s.expansion == "l2":
+        mp = polynomial_prediction_map(context.preset, context.delta_bar, s.d, s.p)
+    else:
+        from ._mrmpc import circular_prediction_map
+
+        mp = circular_prediction_map(context.preset, context.delta_bar, "lie", s.p)
+    lb, ub = s.box(context.u_max)
+    C = np.hstack([np.eye(3), np.zeros((3, 3))])
+    return TrackingOCP(mp, s.n_p, np.diag(s.q_weight), np.diag(s.r_weight), C=C, lb=lb, ub=ub,
+                       name="polynmpc")
+
+
+def _shift(U):
+    return None if U is None else np.vstack([U[1:], U[-1:]])
+
+
+class PolyNMPC:
+    """PolyNMPC (paper Sec. III.C), one control per delta_bar."""
+
+    name = "polynmpc"
+
+    def __init__(self, context: ControlContext, settings: PolyNMPCSettings | None = None):
+        s = self.settings = settings or PolyNMPCSettings()
+        self.context, self.period = context, context.delta_bar
+        self.reference = models.Reference(context.exo)
+        self.ocp = polynmpc_ocp(context, s)
+        self.nlp = NLPSettings(s.nlp_solver, s.max_iter)
+        self.route = SOSRoute(self.ocp, s.sos_settings()) if s.route == "sos" else None
+        self.reset(0.0, np.zeros(6))
+
+    def reset(self, t0: float, q0: np.ndarray) -> None:
+        self._U = None
+
+    def references(self, t: float) -> np.ndarray:
+        """nu(k+i), i = 1..n_p: absolute reference positions, (n_p, 3)."""
+        return self.reference.position(t + self.period * np.arange(1, self.ocp.n_p + 1))
+
+    def __call__(self, t: float, q: np.ndarray) -> ControlPlan:
+        t0 = time.perf_counter()
+        ref = self.references(t)
+        if self.route is not None:
+            U, info = self._sos_step(q, ref)
+        else:
+            U, info = self._nlp_step(q, ref)
+        self._U = U
+        info["step_s"] = time.perf_counter() - t0
+        return ControlPlan(((self.period, U[0]),), info)
+
+    def _sos_step(self, q, ref):
+        center = _shift(self._U) if self.settings.center == "previous" else None
+        sol = self.route.solve(q, ref, center)
+        ex, tm = sol.extra, sol.extra["times"]
+        info = {"status": sol.status, "solver": sol.solver, "route": "sos", "cost": sol.cost,
+                "lower_bound": sol.lower_bound, "certified": ex["certified"], "gap": ex["gap"],
+                "truncated_cost": ex["truncated_cost"], "iterations": sol.iterations,
+                "solve_s": sol.solve_s, "clarabel_s": tm.get("solver", float("nan")),
+                "coefficients_s": tm["coefficients"], "message": sol.message, "fallback": None}
+        if sol.success and ex["certified"] and np.all(np.isfinite(sol.U)):
+            return sol.U, info
+        extracted = sol.U if ex["extracted"] else None
+        U, info["fallback"], info["fallback_status"] = self._fallback(q, ref, extracted)
+        return U, info
+
+    def _nlp_step(self, q, ref):
+        best, tried = None, {}
+        for name, U0 in (("previous", _shift(self._U)), ("zero", np.zeros((self.ocp.n_p, 3)))):
+            if U0 is None:
+                continue
+            sol = solve_nlp(self.ocp, q, ref, U0, self.nlp)
+            tried[name] = sol.status
+            if best is None or (sol.success and (not best.success or sol.cost < best.cost)):
+                best = sol
+        info = {"status": best.status, "solver": best.solver, "route": "nlp", "cost": best.cost,
+                "iterations": best.iterations, "solve_s": best.solve_s, "message": best.message,
+                "starts": tried, "fallback": None}
+        if best.success and np.all(np.isfinite(best.U)):
+            return best.U, info
+        U, info["fallback"], info["fallback_status"] = self._fallback(q, ref, None, polish=False)
+        return U, info
+
+    def _fallback(self, q, ref, extracted, polish: bool = True):
+        """(U, what was used, status of the polish) -- see ``PolyNMPCSettings.fallback``."""
+        prev = _shift(self._U)
+        status = None
+        if self.settings.fallback == "polish" and polish:
+            best, which = None, None
+            for name, U0 in (("extracted", extracted), ("previous", prev)):
+                if U0 is None:
+                    continue
+                sol = solve_nlp(self.ocp, q, ref, U0, self.nlp)
+                if sol.success and (best is None or sol.cost < best.cost):
+                    best, which = sol, name
+                status = sol.status if best is None else best.status
+            if best is not None:
+                return best.U, f"polish:{which}", best.status
+        if self.settings.fallback != "zero" and prev is not None:
+            return self.ocp.clip(prev), "previous", status
+        return np.zeros((self.ocp.n_p, 3)), "zero", status

@@ -1,0 +1,101 @@
+"""PolyNMPC: settings, the SOS step against the NLP route, fallbacks, short closed loops."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import experiments
+import models
+from polyopt.control import ControlContext, PolyNMPC, PolyNMPCSettings, build_controller
+from polyopt.errors import SettingsError, UnknownSettingError
+from polyopt.mpc import solve_nlp
+
+PAPER = models.preset("paper")
+
+
+def _controller(u_max=0.55, **kw) -> PolyNMPC:
+    return PolyNMPC(ControlContext(PAPER, 0.1, u_max=u_max), PolyNMPCSettings(**kw))
+
+
+def test_registry_and_config_build_polynmpc():
+    ctrl = build_controller("polynmpc", ControlContext(PAPER, 0.1, 0.55), {"n_p": 1, "D": 1})
+    assert isinstance(ctrl, PolyNMPC) and ctrl.ocp.n_p == 1 and ctrl.route.settings.D == 1
+    np.testing.assert_array_equal(ctrl.ocp.ub, [0.55] * 3)  # the scenario's u_max
+    s = experiments.load_scenario("scenario2", ["controllers.polynmpc.n_p=1"], "polynmpc")
+    assert s.controller == "polynmpc" and s.controller_settings.n_p == 1
+    with pytest.raises(UnknownSettingError, match="unknown setting"):
+        build_controller("polynmpc", ControlContext(PAPER, 0.1), {"horizon": 3})
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"D": 0}, r"`D` \(truncation degree in U\) must be an integer >= 1, got 0"),
+    ({"D": 2, "order": 1}, r"`order` must be >= D = 2"),
+    ({"lb": 0.5, "ub": -0.5}, r"the box must have lb <= ub, got lb = \[0.5, 0.5, 0.5\]"),
+    ({"D": 3}, r"`D` must be <= 2 with expansion = 'state'"),
+    ({"r_weight": 0.0}, r"`r_weight` must be > 0"),
+    ({"route": "qp"}, r"`route` must be one of \['sos', 'nlp'\], got 'qp'"),
+])
+def test_bad_settings_give_one_clear_error(kw, match):
+    with pytest.raises(SettingsError, match=match):
+        PolyNMPCSettings(**kw)
+
+
+def test_sos_step_matches_the_nlp_route_and_is_certified():
+    # a state near the orbit, |u_i| <= 0.55 (unsaturated optimum): the SOS route's control
+    # equals the local optimum of the NLP route on the same OCP (exact map) to the
+    # truncation error of the prediction in U (measured 1.7e-7 here), and the bound lies
+    # below both costs
+    ctrl = _controller()
+    q0 = models.Reference(models.exosystem(PAPER)).state(0.0) + np.array([2e-3, -1e-3, 1e-3, 0, 2e-3, 0])
+    plan = ctrl(0.0, q0)
+    info = plan.info
+    assert info["status"] == "optimal" and info["certified"] and info["fallback"] is None
+    nlp = solve_nlp(ctrl.ocp, q0, ctrl.references(0.0))
+    assert np.abs(nlp.U[0]).max() < 0.5  # interior: the comparison is not decided by the box
+    np.testing.assert_allclose(plan.pieces[0][1], nlp.U[0], atol=1e-5)
+    assert info["lower_bound"] <= nlp.cost + 1e-7 and info["lower_bound"] <= info["cost"] + 1e-7
+    assert 0 < info["clarabel_s"] <= info["step_s"]
+
+
+def _failing(route):
+    solve = route.solve
+
+    def fake(q, ref, center=None):
+        sol = solve(q, ref, center)
+        return dataclasses.replace(sol, status="numerical_error")
+
+    return fake
+
+
+def test_failed_sdp_is_polished_and_recorded(monkeypatch):
+    ctrl = _controller()
+    monkeypatch.setattr(ctrl.route, "solve", _failing(ctrl.route))
+    q0 = np.array([models.l2_of(PAPER), 0, 0, 0, 0, 0])
+    info = ctrl(0.0, q0).info
+    assert info["status"] == "numerical_error"
+    assert info["fallback"] == "polish:extracted" and info["fallback_status"] == "optimal"
+    # the polish is the NLP route from the extracted point: same local optimum as from zero
+    nlp = solve_nlp(ctrl.ocp, q0, ctrl.references(0.0))
+    np.testing.assert_allclose(ctrl._U, nlp.U, atol=1e-6)
+
+
+def test_zero_fallback_without_a_previous_solution(monkeypatch):
+    ctrl = _controller(fallback="zero")
+    monkeypatch.setattr(ctrl.route, "solve", _failing(ctrl.route))
+    plan = ctrl(0.0, np.array([models.l2_of(PAPER), 0, 0, 0, 0, 0]))
+    assert plan.info["fallback"] == "zero"
+    np.testing.assert_array_equal(plan.pieces[0][1], np.zeros(3))
+
+
+def test_short_closed_loop_sos_and_nlp_routes_agree():
+    # 10 steps of scenario 2 by both routes: the applied controls differ only by the
+    # truncation of the prediction in U (measured max 5e-5 against |u| up to 0.55)
+    runs = {}
+    for route in ("sos", "nlp"):
+        s = experiments.load_scenario("scenario2", ["horizon=1.0", f"controllers.polynmpc.route={route}"],
+                                      "polynmpc")
+        runs[route] = experiments.run_scenario(s)
+        assert runs[route].status == "ok" and runs[route].sim.steps == 10
+    assert all(i["certified"] for i in runs["sos"].sim.infos)
+    assert np.abs(runs["sos"].sim.piece_u - runs["nlp"].sim.piece_u).max() <= 1e-3

@@ -1,0 +1,79 @@
+"""The truncated composed prediction: order of the truncation, and an independent route."""
+
+from functools import cache
+
+import numpy as np
+import pytest
+
+import models
+from polyopt import codegen, symbolic
+from polyopt.control import circular_prediction_map, polynomial_prediction_map
+from polyopt.mpc import PolyAlgebra, TrackingOCP, TruncatedPrediction
+
+P = models.preset("paper")
+DELTA = 0.1
+
+
+@cache
+def _map(kind: str):
+    if kind == "poly":  # Taylor degree 4 about L2, Lie order 3: a polynomial step map
+        return polynomial_prediction_map(P, DELTA, 4, 3)
+    return circular_prediction_map(P, DELTA, "lie", 3)  # the exact order-3 Lie map
+
+
+def _q0():
+    return models.Reference(models.exosystem(P)).state(0.7) + np.array([2e-3, -1e-3, 1e-3, 0, 1e-3, 0])
+
+
+@pytest.mark.parametrize("kind, n_p, D", [("poly", 2, 1), ("poly", 2, 2), ("poly", 3, 3),
+                                          ("lie", 2, 1), ("lie", 3, 2)])
+def test_truncation_error_is_of_order_D_plus_1(kind, n_p, D):
+    # the degree-D truncation in U of the composed map differs from the exact composition
+    # (the OCP's own rollout) by O(|U|^(D+1)): fit the slope of log error vs log |U|
+    # (diffrax-style convergence-order test); expected slope D + 1 (Taylor's theorem)
+    ocp = TrackingOCP(_map(kind), n_p, np.eye(6), np.eye(3))
+    q0 = _q0()
+    pred = TruncatedPrediction.build(ocp, PolyAlgebra(n_p, 6, 3, D), q0)
+    W = np.random.default_rng(n_p + 10 * D).uniform(-1, 1, n_p * 3)
+    sizes = np.geomspace(0.3, 0.01, 6)
+    err = np.array([np.abs(pred(s * W) - ocp.rollout(q0, s * W)).max() for s in sizes])
+    slope = np.polyfit(np.log(sizes), np.log(err), 1)[0]
+    assert slope == pytest.approx(D + 1, abs=0.1)
+    # at U = 0 the truncation is the nominal rollout itself
+    np.testing.assert_allclose(pred(np.zeros(n_p * 3)), ocp.rollout(q0, np.zeros(n_p * 3)),
+                               rtol=0, atol=1e-14)
+
+
+def test_truncation_about_a_centre_is_exact_at_the_centre():
+    # expanding about U_c: the prediction at U_c is the exact rollout at U_c, and the
+    # error away from it is O(|U - U_c|^(D+1)) (same slope test about U_c)
+    ocp = TrackingOCP(_map("poly"), 2, np.eye(6), np.eye(3))
+    q0, Uc = _q0(), np.array([[0.3, -0.2, 0.1], [0.25, -0.1, 0.2]])
+    pred = TruncatedPrediction.build(ocp, PolyAlgebra(2, 6, 3, 2), q0, Uc)
+    np.testing.assert_allclose(pred(Uc), ocp.rollout(q0, Uc), rtol=0, atol=1e-13)
+    W = np.random.default_rng(1).uniform(-1, 1, 6)
+    sizes = np.geomspace(0.2, 0.01, 5)
+    err = [np.abs(pred(Uc.ravel() + s * W) - ocp.rollout(q0, Uc.ravel() + s * W)).max() for s in sizes]
+    assert np.polyfit(np.log(sizes), np.log(err), 1)[0] == pytest.approx(3, abs=0.1)
+
+
+def test_jets_equal_the_symbolic_horizon():
+    # independent method: the symbolic layer composes the same polynomial step map over
+    # the horizon with truncation in U (compose_maps), codegen gives its coefficients as a
+    # function of the state q(k); both must agree at any q(k) and U to rounding
+    m = models.er3bp_model(P, eccentric=False, srp=False)
+    L2 = models.l2_of(P)
+    gens = list(m.q) + list(m.u)
+    f = symbolic.taylor_expand(m.circular_field(), gens, [L2] + [0.0] * 8, 2)
+    step = symbolic.polynomial_map(f, f.variables[:6], order=3, delta=DELTA, degree=2)
+    hz = symbolic.compose_maps(step, f.variables[:6], f.variables[6:], 3,
+                               truncate_in=f.variables[6:], degree=2)
+    coeffs = codegen.polynomial_coefficients(hz, hz.U, m.q)
+    ocp = TrackingOCP(polynomial_prediction_map(P, DELTA, 2, 3), 3, np.eye(6), np.eye(3))
+    al = PolyAlgebra(3, 6, 3, 2)
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q0 = _q0() + 0.01 * rng.standard_normal(6)
+        U = 0.3 * rng.standard_normal(9)
+        mine = TruncatedPrediction.build(ocp, al, q0)(U).ravel()
+        np.testing.assert_allclose(mine, coeffs(U, q0), rtol=1e-12, atol=1e-13)
