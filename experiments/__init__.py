@@ -37,3 +37,7 @@ from ._summary import CampaignSummary as CampaignSummary
 from ._summary import summarize as summarize
 from ._summary_plots import plot_summary as plot_summary
 from ._summary_plots import write_summary as write_summary
+from ._compare_config import Comparison as Comparison, load_comparison as load_comparison
+from ._compare_config import comparison_from_mapping as comparison_from_mapping
+from ._compare import ComparisonResult as ComparisonResult, comparison_table as comparison_table
+from ._compare import run_comparison as run_comparison

@@ -191,7 +191,10 @@ class SOSRoute:
     Notes
     -----
     The decision variables of the SDP are V = U / s with s the larger bound
-    magnitude of each component (1 without a finite bound), so the box is O(1).
+    magnitude of each component, so the box is O(1).  A component without a finite
+    bound has no constraint, so its scale may change per solve: s = max(1, |U_q|)
+    with U_q the stationary point of the quadratic part of the cost (without it,
+    scenario 1's first step, |u| ~ 5, ends "optimal_inaccurate" with no bound).
     """
 
     def __init__(self, ocp: TrackingOCP, settings: SOSRouteSettings | None = None):
@@ -201,9 +204,9 @@ class SOSRoute:
         self.ocp, self.settings = ocp, settings or SOSRouteSettings()
         s = self.settings
         self.algebra = PolyAlgebra(ocp.n_p, ocp.n_x, ocp.n_u, s.D)
-        mag = np.maximum(np.abs(ocp.lb), np.abs(ocp.ub))
-        self.scale = np.tile(np.where(np.isfinite(mag) & (mag > 0), mag, 1.0), ocp.n_p)
-        self._vscale = np.prod(self.scale[None, :] ** self.algebra.high.exponents, axis=1)
+        mag = np.tile(np.maximum(np.abs(ocp.lb), np.abs(ocp.ub)), ocp.n_p)
+        self._free = ~(np.isfinite(mag) & (mag > 0))
+        self.scale = np.where(self._free, 1.0, mag)
         cons = _constraints(ocp, s.box_form, self.scale)
         opts = s.sos_settings()
         self.problem = sos.parametric(self.algebra.high.exponents, ocp.n_p * ocp.n_u, cons,
@@ -225,25 +228,46 @@ class SOSRoute:
         t0 = time.perf_counter()
         coef, pred = self.objective(q0, ref, center)
         t1 = time.perf_counter()
-        self.problem.update(coef * self._vscale)
+        scale = self._solve_scale(coef)
+        vscale = np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
+        self.problem.update(coef * vscale)
         res = self.problem.solve()
-        t2 = time.perf_counter()
-        sol = self._solution(res, coef, pred, q0, ref, t0, t1, t2)
-        return sol
+        return self._solution(res, coef, pred, q0, ref, scale, t0, t1)
 
-    def _pick(self, res, coef):
+    def _solve_scale(self, coef) -> np.ndarray:
+        """Per-solve variable scale (see the class notes)."""
+        if not np.any(self._free):
+            return self.scale
+        b = self.algebra.high
+        n = b.n
+        lin = b.find(np.eye(n, dtype=np.int64))
+        g = coef[lin]
+        H = np.zeros((n, n))
+        for k in np.flatnonzero(b.degrees == 2):
+            idx = np.flatnonzero(b.exponents[k])
+            i, j = (idx[0], idx[0]) if idx.size == 1 else (idx[0], idx[1])
+            H[i, j] = H[j, i] = coef[k] * (2.0 if i == j else 1.0)
+        try:
+            Uq = -np.linalg.solve(H, g)
+        except np.linalg.LinAlgError:
+            return self.scale
+        if not np.all(np.isfinite(Uq)):
+            return self.scale
+        return np.where(self._free, np.maximum(1.0, np.abs(Uq)), self.scale)
+
+    def _pick(self, res, coef, scale):
         """The extracted minimiser with the lowest truncated cost, in U (None if none)."""
         best, val = None, np.inf
         for v in res.minimizers:
-            U = np.asarray(v, float) * self.scale
+            U = np.asarray(v, float) * scale
             f = float(self.algebra.high.evaluate(coef, U))
             if np.all(np.isfinite(U)) and f < val:
                 best, val = U, f
         return best, val
 
-    def _solution(self, res, coef, pred, q0, ref, t0, t1, t2) -> OCPSolution:
+    def _solution(self, res, coef, pred, q0, ref, scale, t0, t1) -> OCPSolution:
         ocp = self.ocp
-        U, tval = self._pick(res, coef)
+        U, tval = self._pick(res, coef, scale)
         extracted = U is not None
         if not extracted:
             U = pred.center.reshape(-1)

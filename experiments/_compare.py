@@ -1,0 +1,176 @@
+"""The equal-footing comparison: every (formulation x solver) pair on the same states.
+
+1. Closed loop: each pair runs the scenario (KPIs, status, per-step solve times).
+2. Same states: ``states`` measurement instants are taken evenly from the closed-loop
+   run of the ``trajectory`` pair; at each one every formulation's OCP is solved by
+   every route.  Per pair: the optimal cost (the exact OCP cost at the route's U), the
+   SOS lower bound (of the truncated problem), the gap cost - bound against the best
+   SOS bound of the same formulation at the same state, and the solve time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import models
+from polyopt.mpc import SOSRoute
+from polyopt.sim import kpis, simulate
+
+from ._compare_config import Comparison
+from ._compare_routes import FormulationProblem, controller_for, evaluate, route_settings
+from ._provenance import provenance
+from ._run import build_context, build_plant
+from ._scenario import Scenario, load_scenario
+
+__all__ = ["ComparisonResult", "run_comparison", "comparison_table"]
+
+_KPIS = ("e_rms", "ee_paper_hours", "final_error", "delta_v_mps")
+
+
+@dataclass(frozen=True, eq=False)
+class ComparisonResult:
+    """Rows (one per pair), per-state records and the provenance of a comparison."""
+
+    comparison: Comparison
+    scenario: Scenario
+    rows: list
+    states: list
+    records: dict
+    closed_loop: dict
+    provenance: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    def to_dict(self) -> dict:
+        c = self.comparison
+        return {"name": c.name, "description": c.description, "scenario": self.scenario.name,
+                "sets": list(c.sets), "trajectory": c.trajectory, "rows": self.rows,
+                "states": self.states, "records": self.records, "closed_loop": self.closed_loop,
+                "provenance": self.provenance, "wall_s": self.wall_s}
+
+
+def _closed_loop(scn: Scenario, ctrl) -> dict:
+    plant = build_plant(scn)
+    ref = models.Reference(models.exosystem(scn.preset))
+    sim = simulate(plant, ctrl, scn.q0(), scn.horizon, ref.state, scn.loop)
+    m = kpis(sim, delta_bar=scn.delta_bar, hours_per_time_unit=scn.preset.hours_per_time_unit,
+             velocity_unit_mps=scn.preset.delta_v_unit_mps)
+    solve = [float(i.get("solve_s", float("nan"))) for i in sim.infos]
+    return {"status": sim.status, "reason": sim.reason, "message": sim.message, "steps": sim.steps,
+            "metrics": {k: float(m[k]) for k in _KPIS},
+            "mean_solve_ms": 1e3 * float(np.nanmean(solve)) if solve else float("nan"),
+            "fallbacks": sum(1 for i in sim.infos if i.get("fallback")),
+            "t": sim.t.tolist(), "q": sim.q.tolist()}
+
+
+def _sample(run: dict, n: int) -> list[tuple[float, list]]:
+    """n measurement instants evenly spread over the run (the last state is not measured)."""
+    t, q = run["t"][:-1] or run["t"], run["q"][:-1] or run["q"]
+    idx = np.unique(np.linspace(0, len(t) - 1, min(n, len(t))).round().astype(int))
+    return [(float(t[i]), list(q[i])) for i in idx]
+
+
+def _stat(values, fn) -> float:
+    v = np.array([x for x in values if x is not None], dtype=float)
+    v = v[np.isfinite(v)]
+    return float(fn(v)) if v.size else math.nan
+
+
+def _best_bounds(records: dict, fname: str, n: int) -> list[float]:
+    """Per state: the largest SOS bound any route found for this formulation (nan if none)."""
+    out = []
+    for k in range(n):
+        b = [rs[k]["bound"] for p, rs in records.items()
+             if p.startswith(fname + "/") and rs[k]["bound"] is not None]
+        out.append(max(b) if b else math.nan)
+    return out
+
+
+def _summary(c: Comparison, records: dict, closed: dict, probs: dict) -> list[dict]:
+    rows = []
+    for pair in c.pairs():
+        fname, sname = pair.split("/")
+        recs = records[pair]
+        gaps = [r["cost"] - b for r, b in zip(recs, _best_bounds(records, fname, len(recs)))]
+        cert = [r["certified"] for r in recs if r["certified"] is not None]
+        own = [r["truncated_cost"] - r["bound"] for r in recs if r["bound"] is not None]
+        row = {"pair": pair, "formulation": fname, "solver": sname, "n_p": probs[fname].ocp.n_p,
+               "route": c.solver(sname).route, "states": len(recs),
+               "mean_cost": _stat([r["cost"] for r in recs], np.mean),
+               "mean_bound": _stat([r["bound"] for r in recs], np.mean),
+               "mean_gap": _stat(gaps, np.mean), "max_gap": _stat(gaps, np.max),
+               "max_certificate_gap": _stat(own, np.max),
+               "bounded_states": sum(np.isfinite(g) for g in gaps),
+               "certified": (f"{sum(cert)}/{len(cert)}" if cert else "-"),
+               "optimal": f"{sum(r['status'] == 'optimal' for r in recs)}/{len(recs)}",
+               "mean_solve_ms": 1e3 * _stat([r["solve_s"] for r in recs], np.mean)}
+        cl = closed.get(pair)
+        if cl is not None:
+            row.update({"cl_status": cl["status"], "cl_reason": cl["reason"],
+                        "cl_mean_solve_ms": cl["mean_solve_ms"], "cl_fallbacks": cl["fallbacks"],
+                        **{f"cl_{k}": v for k, v in cl["metrics"].items()}})
+        rows.append(row)
+    return rows
+
+
+def run_comparison(c: Comparison, progress: Callable[[str], None] | None = None) -> ComparisonResult:
+    """Run a comparison (closed loops, then the per-state table); never raises for a bad run."""
+    t0 = time.perf_counter()
+    say = progress or (lambda msg: None)
+    scn = load_scenario(c.scenario, c.sets)
+    ctx = build_context(scn)
+    pairs = c.pairs() if c.closed_loop else [c.trajectory]
+    closed = {}
+    for pair in pairs:
+        f, s = pair.split("/")
+        say(f"closed loop {pair}")
+        closed[pair] = _closed_loop(scn, controller_for(c.formulation(f), c.solver(s), ctx))
+    states = _sample(closed[c.trajectory], c.states)
+    probs = {f.name: FormulationProblem(f, ctx) for f in c.formulations}
+    routes = {}
+    for f in c.formulations:
+        for s in c.solvers:
+            rs = route_settings(s)
+            routes[(f.name, s.name)] = SOSRoute(probs[f.name].ocp, rs) if s.route == "sos" else rs
+    records = {p: [] for p in c.pairs()}
+    for k, (t, q) in enumerate(states):
+        say(f"state {k + 1}/{len(states)} (t = {t:.3g})")
+        for f in c.formulations:
+            for s in c.solvers:
+                records[f"{f.name}/{s.name}"].append(
+                    evaluate(probs[f.name], s, routes[(f.name, s.name)], t, np.asarray(q)))
+    rows = _summary(c, records, closed, probs)
+    for cl in closed.values():
+        cl.pop("q")
+        cl.pop("t")
+    return ComparisonResult(c, scn, rows, [{"t": t, "q": q} for t, q in states], records, closed,
+                            provenance(), time.perf_counter() - t0)
+
+
+def _fmt(v, spec: str) -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "-"
+    return format(v, spec) if not isinstance(v, str) else v
+
+
+def comparison_table(result: ComparisonResult) -> str:
+    """The (formulation x solver) table as Markdown."""
+    head = ("| formulation | solver | n_p | mean cost | mean SOS bound | mean gap | max gap | "
+            "max cert. gap | certified | optimal | solve ms | closed loop | e_rms | EE (0.65 h) | "
+            "delta-v m/s | step solve ms | fallbacks |")
+    lines = [head, "|" + "---|" * 17]
+    for r in result.rows:
+        cl = r.get("cl_status")
+        status = "-" if cl is None else (cl if cl == "ok" else f"{cl} ({r['cl_reason']})")
+        lines.append("| " + " | ".join([
+            r["formulation"], r["solver"], str(r["n_p"]), _fmt(r["mean_cost"], ".6g"),
+            _fmt(r["mean_bound"], ".6g"), _fmt(r["mean_gap"], ".2e"), _fmt(r["max_gap"], ".2e"),
+            _fmt(r["max_certificate_gap"], ".2e"), r["certified"], r["optimal"], _fmt(r["mean_solve_ms"], ".1f"), status,
+            _fmt(r.get("cl_e_rms"), ".4g"), _fmt(r.get("cl_ee_paper_hours"), ".4g"),
+            _fmt(r.get("cl_delta_v_mps"), ".0f"), _fmt(r.get("cl_mean_solve_ms"), ".1f"),
+            _fmt(r.get("cl_fallbacks"), "d")]) + " |")
+    return "\n".join(lines)

@@ -1,0 +1,163 @@
+"""Comparison configs: formulations x solver routes on one scenario (TOML).
+
+A comparison crosses every formulation (a controller whose OCP is a TrackingOCP:
+``polynmpc`` or ``mr-mpc``) with every solver route (``sos`` or ``nlp``)::
+
+    name = "compare_scenario1"
+    scenario = "scenario1"          # a scenario config (name in experiments/configs or path)
+    set = ["horizon=5.0"]           # optional overrides of the scenario
+    trajectory = "polynmpc/nlp"     # the closed-loop run whose states are sampled
+    states = 10                     # states sampled along it (evenly in time)
+    closed_loop = true              # run every pair in closed loop for KPIs
+
+    [formulations.polynmpc]
+    controller = "polynmpc"
+    settings = { n_p = 2 }
+
+    [solvers.sos]
+    route = "sos"
+    settings = { D = 2 }
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from polyopt.errors import SettingsError, UnknownSettingError
+
+from ._scenario import CONFIG_DIR
+
+__all__ = ["Comparison", "Formulation", "SolverSpec", "load_comparison", "comparison_from_mapping",
+           "FORMULATION_CONTROLLERS", "ROUTE_NAMES"]
+
+FORMULATION_CONTROLLERS = ("polynmpc", "mr-mpc")
+ROUTE_NAMES = ("sos", "nlp")
+_TOP = {"name", "description", "scenario", "set", "trajectory", "states", "closed_loop",
+        "formulations", "solvers"}
+
+
+def _table(v: Any, where: str) -> Mapping:
+    if not isinstance(v, Mapping):
+        raise SettingsError(f"`{where}` must be a table, got {v!r}.")
+    return v
+
+
+def _check_keys(t: Mapping, known: set, where: str) -> None:
+    bad = sorted(set(t) - known)
+    if bad:
+        raise UnknownSettingError(f"unknown key(s) {[f'{where}.{b}' for b in bad]}; known: {sorted(known)}.")
+
+
+@dataclass(frozen=True)
+class Formulation:
+    """One OCP formulation: a name, its controller and the controller's settings table."""
+
+    name: str
+    controller: str
+    settings: dict
+
+    def __post_init__(self) -> None:
+        if self.controller not in FORMULATION_CONTROLLERS:
+            raise SettingsError(f"`formulations.{self.name}.controller` must be one of "
+                                f"{list(FORMULATION_CONTROLLERS)}, got {self.controller!r}.")
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """One solver route: ``sos`` (SOSRouteSettings keys) or ``nlp`` (NLPSettings keys)."""
+
+    name: str
+    route: str
+    settings: dict
+
+    def __post_init__(self) -> None:
+        if self.route not in ROUTE_NAMES:
+            raise SettingsError(f"`solvers.{self.name}.route` must be one of {list(ROUTE_NAMES)}, "
+                                f"got {self.route!r}.")
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A validated comparison config (see the module docstring)."""
+
+    name: str
+    description: str
+    scenario: str
+    sets: tuple
+    formulations: tuple
+    solvers: tuple
+    trajectory: str
+    states: int
+    closed_loop: bool
+
+    def __post_init__(self) -> None:
+        if not self.formulations or not self.solvers:
+            raise SettingsError("a comparison needs at least one formulation and one solver.")
+        if isinstance(self.states, bool) or not isinstance(self.states, int) or self.states < 1:
+            raise SettingsError(f"`states` must be an integer >= 1, got {self.states!r}.")
+        if self.trajectory not in self.pairs():
+            raise SettingsError(f"`trajectory` must be one of {self.pairs()}, got {self.trajectory!r}.")
+
+    def pairs(self) -> list[str]:
+        """``formulation/solver`` names, formulations outermost."""
+        return [f"{f.name}/{s.name}" for f in self.formulations for s in self.solvers]
+
+    def formulation(self, name: str) -> Formulation:
+        return next(f for f in self.formulations if f.name == name)
+
+    def solver(self, name: str) -> SolverSpec:
+        return next(s for s in self.solvers if s.name == name)
+
+
+def _entries(raw: Mapping, key: str, inner: set) -> list[tuple[str, Mapping]]:
+    t = _table(raw.get(key, {}), key)
+    out = []
+    for name, entry in t.items():
+        entry = _table(entry, f"{key}.{name}")
+        _check_keys(entry, inner, f"{key}.{name}")
+        out.append((str(name), entry))
+    return out
+
+
+def comparison_from_mapping(raw: Mapping[str, Any]) -> Comparison:
+    """Validate a comparison mapping (as read from TOML)."""
+    _check_keys(raw, _TOP, "comparison")
+    forms = tuple(Formulation(n, e.get("controller", n), dict(_table(e.get("settings", {}),
+                                                                   f"formulations.{n}.settings")))
+                  for n, e in _entries(raw, "formulations", {"controller", "settings"}))
+    solvers = tuple(SolverSpec(n, e.get("route", n), dict(_table(e.get("settings", {}),
+                                                              f"solvers.{n}.settings")))
+                    for n, e in _entries(raw, "solvers", {"route", "settings"}))
+    sets = raw.get("set", [])
+    if not isinstance(sets, list) or not all(isinstance(x, str) for x in sets):
+        raise SettingsError(f"`set` must be a list of 'KEY=VALUE' strings, got {sets!r}.")
+    closed = raw.get("closed_loop", True)
+    if not isinstance(closed, bool):
+        raise SettingsError(f"`closed_loop` must be true or false, got {closed!r}.")
+    default_traj = f"{forms[0].name}/{solvers[0].name}" if forms and solvers else ""
+    return Comparison(str(raw.get("name", "comparison")), str(raw.get("description", "")),
+                      str(raw.get("scenario", "scenario1")), tuple(sets), forms, solvers,
+                      str(raw.get("trajectory", default_traj)), raw.get("states", 10), closed)
+
+
+def load_comparison(path: str | Path, sets: tuple = ()) -> Comparison:
+    """Read a comparison TOML (a bare name is looked up in ``experiments/configs``).
+
+    ``sets`` are extra scenario overrides (appended to the config's ``set``).
+    """
+    p = Path(path)
+    if not p.exists() and not p.suffix and (CONFIG_DIR / f"{p.name}.toml").exists():
+        p = CONFIG_DIR / f"{p.name}.toml"
+    if not p.exists():
+        raise FileNotFoundError(f"comparison config {str(path)!r} not found.")
+    try:
+        raw = dict(tomllib.loads(p.read_text()))
+    except tomllib.TOMLDecodeError as exc:
+        raise SettingsError(f"config {p.name}: invalid TOML: {exc}") from exc
+    raw["set"] = list(raw.get("set", [])) + list(sets)
+    return comparison_from_mapping(raw)

@@ -1,0 +1,60 @@
+"""``polyopt compare``: the (formulation x solver) table of a comparison config."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+NAME = "compare"
+HELP = ("Cross OCP formulations (PolyNMPC, MR MPC) with solver routes (SOS, NLP) on one "
+        "scenario: costs, SOS bounds, gaps, solve times and closed-loop KPIs.")
+
+
+def add_arguments(p) -> None:
+    p.add_argument("config", help="comparison TOML, or a name in experiments/configs "
+                                  "(compare_scenario1)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario setting, e.g. --set horizon=2.0 (repeatable)")
+    p.add_argument("--out", default="results/compare",
+                   help="folder for <name>.json and <name>.md (default: results/compare)")
+    p.add_argument("--no-save", action="store_true", help="do not write the result files")
+    p.add_argument("--json", action="store_true", help="print the rows as one JSON object")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
+def run(args) -> int:
+    import experiments
+    from experiments import json_safe
+
+    comp = experiments.load_comparison(args.config, tuple(args.set))
+
+    def say(msg: str) -> None:
+        if not (args.quiet or args.json):
+            print(f"  {msg}", file=sys.stderr, flush=True)
+
+    result = experiments.run_comparison(comp, progress=say)
+    table = experiments.comparison_table(result)
+    paths = []
+    if not args.no_save:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        doc = json.dumps(json_safe(result.to_dict()), indent=1)
+        for suffix, text in ((".json", doc), (".md", table + "\n")):
+            p = out / f"{comp.name}{suffix}"
+            tmp = p.with_suffix(suffix + ".tmp")
+            tmp.write_text(text)
+            tmp.replace(p)
+            paths.append(str(p))
+    if args.json:
+        print(json.dumps(json_safe({"name": comp.name, "rows": result.rows, "files": paths})))
+        return 0
+    print(f"{comp.name}: {comp.description}")
+    print(f"scenario {result.scenario.name}; {len(result.states)} states along {comp.trajectory}; "
+          f"{result.wall_s:.1f} s")
+    print(table)
+    for pair, cl in result.closed_loop.items():
+        print(f"  {pair}: {cl['status']} ({cl['message']})")
+    for p in paths:
+        print(f"  written to {p}")
+    return 0

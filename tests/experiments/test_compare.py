@@ -1,0 +1,95 @@
+"""The (formulation x solver) comparison: config validation, table, one command."""
+
+import json
+
+import pytest
+
+import experiments
+from polyopt.cli import main
+from polyopt.errors import SettingsError, UnknownSettingError
+
+SMALL = """
+name = "compare_small"
+scenario = "scenario2"
+set = ["horizon=0.3"]
+trajectory = "polynmpc/nlp"
+states = 2
+
+[formulations.polynmpc]
+controller = "polynmpc"
+settings = { n_p = 1 }
+
+[formulations.mr-mpc]
+controller = "mr-mpc"
+settings = { n_hat_p = 1 }
+
+[solvers.sos]
+route = "sos"
+settings = { D = 2 }
+
+[solvers.nlp]
+route = "nlp"
+settings = { solver = "gn" }
+"""
+
+
+@pytest.fixture(scope="module")
+def small_result(tmp_path_factory):
+    p = tmp_path_factory.mktemp("cmp") / "compare_small.toml"
+    p.write_text(SMALL)
+    return experiments.run_comparison(experiments.load_comparison(p))
+
+
+def test_every_pair_has_a_row_and_records(small_result):
+    r = small_result
+    assert [row["pair"] for row in r.rows] == ["polynmpc/sos", "polynmpc/nlp", "mr-mpc/sos", "mr-mpc/nlp"]
+    assert len(r.states) == 2 and all(len(v) == 2 for v in r.records.values())
+    for row in r.rows:
+        assert row["cl_status"] == "ok" and row["optimal"] == "2/2"
+        for k in ("mean_cost", "mean_gap", "max_gap", "mean_solve_ms", "cl_e_rms", "cl_ee_paper_hours",
+                  "cl_delta_v_mps"):
+            assert k in row
+    table = experiments.comparison_table(r)
+    assert table.count("\n") == 5 and "| polynmpc | sos | 1 |" in table
+
+
+def test_routes_agree_on_the_same_states(small_result):
+    # PolyNMPC at n_p = 1: the order-3 Lie map is linear in u, so the SOS problem is the OCP
+    # itself (tests/mpc/test_sos_route.py) and the bound must lie below the NLP optimum;
+    # MR MPC at n_p = 2 truncates the prediction at degree 2 in U: both routes reach the
+    # same local optimum to the truncation error (measured < 1e-6 relative)
+    rec = small_result.records
+    for a, b in zip(rec["polynmpc/sos"], rec["polynmpc/nlp"]):
+        assert a["certified"] and a["bound"] <= b["cost"] + 1e-7
+        assert a["cost"] == pytest.approx(b["cost"], rel=1e-6)
+    for a, b in zip(rec["mr-mpc/sos"], rec["mr-mpc/nlp"]):
+        assert a["cost"] == pytest.approx(b["cost"], rel=1e-5)
+    rows = {r["pair"]: r for r in small_result.rows}
+    assert rows["polynmpc/nlp"]["mean_gap"] >= -1e-7  # a local optimum is above a global bound
+
+
+def test_one_command_writes_the_table(tmp_path, capsys):
+    cfg = tmp_path / "compare_small.toml"
+    cfg.write_text(SMALL.replace("states = 2", "states = 1").replace(
+        '[formulations.mr-mpc]\ncontroller = "mr-mpc"\nsettings = { n_hat_p = 1 }\n', ""))
+    assert main(["compare", str(cfg), "--json", "--out", str(tmp_path / "out")]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [r["pair"] for r in doc["rows"]] == ["polynmpc/sos", "polynmpc/nlp"]
+    saved = json.loads((tmp_path / "out" / "compare_small.json").read_text())
+    assert saved["rows"][0]["pair"] == "polynmpc/sos" and "provenance" in saved
+    assert (tmp_path / "out" / "compare_small.md").read_text().startswith("| formulation |")
+
+
+@pytest.mark.parametrize("raw, err, match", [
+    ({"formulations": {"a": {"controller": "fl"}}, "solvers": {"nlp": {}}}, SettingsError,
+     r"`formulations.a.controller` must be one of \['polynmpc', 'mr-mpc'\], got 'fl'"),
+    ({"formulations": {"polynmpc": {}}, "solvers": {"x": {"route": "qp"}}}, SettingsError,
+     r"`solvers.x.route` must be one of \['sos', 'nlp'\], got 'qp'"),
+    ({"formulations": {"polynmpc": {}}, "solvers": {"nlp": {}}, "trajectory": "a/b"}, SettingsError,
+     r"`trajectory` must be one of \['polynmpc/nlp'\], got 'a/b'"),
+    ({"formulations": {"polynmpc": {}}, "solvers": {"nlp": {}}, "horizon": 3}, UnknownSettingError,
+     r"unknown key\(s\) \['comparison.horizon'\]"),
+])
+def test_bad_configs_give_one_clear_error(raw, err, match):
+    with pytest.raises(err, match=match):
+        experiments.comparison_from_mapping(raw)
