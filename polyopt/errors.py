@@ -14,6 +14,7 @@ __all__ = [
     "IntegrationError",
     "CacheError",
     "CacheWarning",
+    "PolynomialInputError",
 ]
 
 
