@@ -108,8 +108,9 @@ class PolyNMPCSettings:
         solution, the better one), or the shifted previous solution, or zero.  A
         failed polish falls back to the previous solution, then to zero.
     nlp_solver, max_iter : NLP settings of the polish and of ``route = "nlp"``.
-    tol : float
-        SOS solver tolerance.
+    tol : float, optional
+        SOS solver tolerance (default: 1e-8 with a box, 1e-9 without; see
+        ``polyopt.mpc.SOSRouteSettings``).
     """
 
     n_p: int = 2
@@ -129,7 +130,7 @@ class PolyNMPCSettings:
     fallback: str = "polish"
     nlp_solver: str = "gn"
     max_iter: int = 100
-    tol: float = 1e-8
+    tol: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("n_p", "d", "p"):
@@ -245,6 +246,7 @@ class PolyNMPC:
                 "lower_bound": sol.lower_bound, "certified": ex["certified"], "gap": ex["gap"],
                 "truncated_cost": ex["truncated_cost"], "iterations": sol.iterations,
                 "solve_s": sol.solve_s, "clarabel_s": tm.get("solver", float("nan")),
+                "sdp_wall_s": tm.get("solve", float("nan")), "sos_post_s": tm.get("extract", float("nan")),
                 "coefficients_s": tm["coefficients"], "message": sol.message, "fallback": None}
         if sol.success and ex["certified"] and np.all(np.isfinite(sol.U)):
             return sol.U, info

@@ -122,28 +122,51 @@ class PolynomialStepMap:
         return table.basis, table(self.coefficients, self._z(q, u))
 
 
-def _fd_hessian(m, q, u, h: float) -> np.ndarray:
-    """(n_x, n, n) second derivatives of F in z = (q, u), central differences of jac."""
-    nx, nu = m.n_x, m.n_u
+def _jac_points(m, Z: np.ndarray):
+    """dF/dz = [A B] at the rows of Z (one batched call when the map broadcasts)."""
+    nx = m.n_x
+    try:
+        _, A, B = m.jac(Z[:, :nx], Z[:, nx:])
+        J = np.concatenate([np.asarray(A), np.asarray(B)], axis=-1)
+        if J.shape == (Z.shape[0], nx, Z.shape[1]):
+            return J
+    except (ValueError, TypeError, IndexError):
+        pass
+    return np.stack([np.hstack(m.jac(z[:nx], z[nx:])[1:]) for z in Z])
+
+
+def _fd_hessian(m, q, u, h: float, directions) -> np.ndarray:
+    """(n_x, n, n) second derivatives of F in z = (q, u) by central differences of jac.
+
+    Only the columns ``directions`` are differenced (the others stay zero): the first
+    step of a horizon starts from the given state, where only u moves.
+    """
+    nx, n = m.n_x, m.n_x + m.n_u
     z = np.concatenate([q, u])
-    H = np.empty((nx, nx + nu, nx + nu))
-    for j in range(nx + nu):
-        step = h * max(1.0, abs(z[j]))
-        zp, zm = z.copy(), z.copy()
-        zp[j] += step
-        zm[j] -= step
-        _, Ap, Bp = m.jac(zp[:nx], zp[nx:])
-        _, Am, Bm = m.jac(zm[:nx], zm[nx:])
-        H[:, :, j] = (np.hstack([Ap, Bp]) - np.hstack([Am, Bm])) / (2 * step)
-    return 0.5 * (H + H.transpose(0, 2, 1))
+    d = np.asarray(directions, dtype=np.int64)
+    steps = h * np.maximum(1.0, np.abs(z[d]))
+    Z = np.repeat(z[None, :], 2 * d.size, axis=0)
+    Z[np.arange(d.size), d] += steps
+    Z[d.size + np.arange(d.size), d] -= steps
+    J = _jac_points(m, Z)
+    H = np.zeros((nx, n, n))
+    H[:, :, d] = np.moveaxis((J[: d.size] - J[d.size:]) / (2 * steps[:, None, None]), 0, -1)
+    # symmetrise where both directions were differenced, else take the differenced side
+    both = np.zeros(n, dtype=bool)
+    both[d] = True
+    Ht = H.transpose(0, 2, 1)
+    sym = both[:, None] & both[None, :]
+    return np.where(sym[None], 0.5 * (H + Ht), np.where(both[None, None, :], H, Ht))
 
 
-def map_taylor(m, q, u, degree: int, *, fd_step: float = FD_STEP):
+def map_taylor(m, q, u, degree: int, *, fd_step: float = FD_STEP, directions=None):
     """Taylor polynomial of degree ``degree`` of a step map at (q, u).
 
     Exact for maps with a ``taylor`` method (:class:`PolynomialStepMap`); for other
     maps degree 1 uses the exact Jacobians and degree 2 adds second derivatives by
-    central differences of the Jacobians (step ``fd_step``, relative).
+    central differences of the Jacobians (step ``fd_step``, relative), along the
+    coordinates ``directions`` of z = (q, u) only (default all; a second derivative
+    needs one of its two coordinates among them).
 
     Returns
     -------
@@ -169,7 +192,8 @@ def map_taylor(m, q, u, degree: int, *, fd_step: float = FD_STEP):
     C[:, 0] = F
     C[:, 1: 1 + m.n_x + m.n_u] = np.hstack([A, B])
     if degree == 2:
-        H = _fd_hessian(m, q, u, fd_step)
+        dirs = np.arange(m.n_x + m.n_u) if directions is None else directions
+        H = _fd_hessian(m, q, u, fd_step, dirs)
         E = basis.exponents[basis.degrees == 2]
         pos = np.flatnonzero(basis.degrees == 2)
         for k, e in zip(pos, E):

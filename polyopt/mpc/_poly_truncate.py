@@ -114,8 +114,11 @@ class TruncatedPrediction:
         dq = np.zeros((nx, al.low.size))
         nominal = np.empty((n_p, nx))
         coef = np.empty((n_p, nx, al.low.size))
+        u_only = np.arange(nx, nx + nu)
         for i in range(n_p):
-            _, T = map_taylor(ocp.map, q, Uc[i], al.degree, fd_step=fd_step)
+            # at the first step dq = 0: only the derivatives along u are needed
+            _, T = map_taylor(ocp.map, q, Uc[i], al.degree, fd_step=fd_step,
+                              directions=u_only if i == 0 else None)
             dx = np.vstack([dq, al.coords[i * nu:(i + 1) * nu]])
             dq = al.compose(T, dx)
             q = T[:, 0]

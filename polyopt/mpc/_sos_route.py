@@ -30,6 +30,10 @@ __all__ = ["SOSRouteSettings", "SOSRoute", "solve_sos", "box_matrix", "BOX_FORMS
 
 BOX_FORMS = ("linear", "quadratic", "both")
 
+#: relative size below which a cost coefficient is outside the compiled support
+#: (unconstrained problems only, see :class:`SOSRoute`)
+SUPPORT_TOL = 1e-13
+
 #: the SOS engine's statuses as OCP statuses (SOLVER_STATUSES), mapped explicitly
 SOS_STATUS_MAP = {
     "optimal": "optimal",
@@ -67,28 +71,33 @@ class SOSRouteSettings:
     box_form : {"linear", "quadratic", "both"}
         The box as the rows of L (eq. polyBox_constraints: u - ub <= 0, lb - u <= 0),
         as (ub - u)(u - lb) >= 0, or both.
-    tol : float
-        Solver tolerance.
+    tol : float, optional
+        Solver tolerance.  Default 1e-8 with box constraints and 1e-9 without: at 1e-8
+        Clarabel's dual value on the Newton-reduced basis of an unconstrained problem
+        is disproved by a feasible point at the first step of scenario 1 (the step
+        falls back), while at 1e-9 a boxed MR MPC step stops "AlmostSolved".
     sparsity : str, optional
         Sparsity of the relaxation (see ``polyopt.sos.minimize``).
     fd_step : float
         Central-difference step for the degree-2 Taylor polynomials of non-polynomial maps.
-    polish : {"always", "auto", "never"}
+    polish : {"always", "auto", "never"}, optional
         Local refinement of the extracted minimisers on the truncated cost by the SOS
-        engine (``polyopt.sos.Settings.polish``).  "always" (default): the cost is
-        very flat along some directions of U (R small against the delta^2/2
-        sensitivity of the positions), so the moment-matrix atoms alone are only
-        accurate to ~1e-5 in U; refined they agree with the local optimum to ~1e-8.
+        engine (``polyopt.sos.Settings.polish``).  Default "always" for D >= 2: the
+        cost is very flat along some directions of U (R small against the
+        delta^2/2 sensitivity of the positions), so the moment-matrix atoms alone are
+        only accurate to ~1e-5 in U; refined they agree with the local optimum to
+        ~1e-8.  Default "auto" for D = 1 (a convex quadratic: the first moments are
+        the minimiser, and polishing 30 variables costs ~20 ms a step).
     """
 
     D: int = 2
     order: int | None = None
     solver: str = "clarabel"
     box_form: str = "linear"
-    tol: float = 1e-8
+    tol: float | None = None
     sparsity: str | None = None
     fd_step: float = FD_STEP
-    polish: str = "always"
+    polish: str | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.D, bool) or not isinstance(self.D, (int, np.integer)) or self.D < 1:
@@ -105,11 +114,13 @@ class SOSRouteSettings:
             raise SettingsError(f"`box_form` must be one of {list(BOX_FORMS)}, got {self.box_form!r}.")
         if not (isinstance(self.fd_step, float) and 0 < self.fd_step < 1e-2):
             raise SettingsError(f"`fd_step` must be a float in (0, 1e-2), got {self.fd_step!r}.")
-        self.sos_settings()  # validates solver, tol and polish
+        self.sos_settings(True)  # validates solver, tol and polish
 
-    def sos_settings(self) -> sos.Settings:
-        """The SOS engine's settings."""
-        return sos.Settings(solver=self.solver, tol=self.tol, polish=self.polish)
+    def sos_settings(self, constrained: bool) -> sos.Settings:
+        """The SOS engine's settings (the default tolerance depends on ``constrained``)."""
+        tol = self.tol if self.tol is not None else (1e-8 if constrained else 1e-9)
+        polish = self.polish if self.polish is not None else ("always" if self.D >= 2 else "auto")
+        return sos.Settings(solver=self.solver, tol=tol, polish=polish)
 
     @property
     def relaxation_order(self) -> int:
@@ -195,6 +206,14 @@ class SOSRoute:
     bound has no constraint, so its scale may change per solve: s = max(1, |U_q|)
     with U_q the stationary point of the quadratic part of the cost (without it,
     scenario 1's first step, |u| ~ 5, ends "optimal_inaccurate" with no bound).
+
+    Without any constraint the engine prunes the SOS basis by the Newton polytope of
+    the objective's support, so the support must be the true one, not the dense
+    template: the first solve compiles the relaxation on the monomials whose
+    coefficients exceed ``SUPPORT_TOL`` times the largest (68 of 210 for PolyNMPC at
+    n_p = 2: the Gram basis shrinks from 28 to 13 monomials and the solves become
+    accurate); a later coefficient outside that support recompiles on the union
+    (counted in ``rebuilds``).  With constraints the dense template is compiled at once.
     """
 
     def __init__(self, ocp: TrackingOCP, settings: SOSRouteSettings | None = None):
@@ -207,12 +226,30 @@ class SOSRoute:
         mag = np.tile(np.maximum(np.abs(ocp.lb), np.abs(ocp.ub)), ocp.n_p)
         self._free = ~(np.isfinite(mag) & (mag > 0))
         self.scale = np.where(self._free, 1.0, mag)
-        cons = _constraints(ocp, s.box_form, self.scale)
-        opts = s.sos_settings()
-        self.problem = sos.parametric(self.algebra.high.exponents, ocp.n_p * ocp.n_u, cons,
-                                      order=s.relaxation_order, sparsity=s.sparsity,
-                                      solver=s.solver, settings=opts)
+        self._cons = _constraints(ocp, s.box_form, self.scale)
+        self._mask, self.problem, self.rebuilds, self._qidx = None, None, 0, None
+        if self._cons:
+            self._compile(np.ones(self.algebra.high.size, dtype=bool))
         self.build_s = time.perf_counter() - t0
+
+    def _compile(self, mask: np.ndarray) -> None:
+        s = self.settings
+        self._mask = mask
+        self.problem = sos.parametric(self.algebra.high.exponents[mask], self.ocp.n_p * self.ocp.n_u,
+                                      self._cons, order=s.relaxation_order, sparsity=s.sparsity,
+                                      solver=s.solver, settings=s.sos_settings(bool(self._cons)))
+
+    def _template(self, coef: np.ndarray) -> np.ndarray:
+        """The coefficients on the compiled support (compiling it first if needed)."""
+        if self._cons and self._mask is not None:
+            return coef[self._mask]
+        need = np.abs(coef) > SUPPORT_TOL * max(1e-300, float(np.abs(coef).max()))
+        need[0] = True
+        if self._mask is None or np.any(need & ~self._mask):
+            if self._mask is not None:
+                self.rebuilds += 1
+            self._compile(need if self._mask is None else need | self._mask)
+        return coef[self._mask]
 
     def prediction(self, q0, center=None) -> TruncatedPrediction:
         """The truncated prediction from q0 (about ``center``, zeros by default)."""
@@ -230,23 +267,30 @@ class SOSRoute:
         t1 = time.perf_counter()
         scale = self._solve_scale(coef)
         vscale = np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
-        self.problem.update(coef * vscale)
+        values = self._template(coef * vscale)  # may compile: before looking up the problem
+        self.problem.update(values)
         res = self.problem.solve()
         return self._solution(res, coef, pred, q0, ref, scale, t0, t1)
+
+    def _quadratic(self, coef):
+        """(g, H) of the degree <= 2 part of the cost: c_0 + g.U + U'HU / 2."""
+        if self._qidx is None:
+            b = self.algebra.high
+            ks = np.flatnonzero(b.degrees == 2)
+            ij = np.array([np.repeat(np.flatnonzero(e), e[np.flatnonzero(e)])
+                           for e in b.exponents[ks]]).reshape(-1, 2)
+            self._qidx = (b.find(np.eye(b.n, dtype=np.int64)), ks, ij[:, 0], ij[:, 1])
+        lin, ks, i, j = self._qidx
+        H = np.zeros((lin.size, lin.size))
+        H[i, j] += coef[ks]
+        H[j, i] += coef[ks]
+        return coef[lin], H
 
     def _solve_scale(self, coef) -> np.ndarray:
         """Per-solve variable scale (see the class notes)."""
         if not np.any(self._free):
             return self.scale
-        b = self.algebra.high
-        n = b.n
-        lin = b.find(np.eye(n, dtype=np.int64))
-        g = coef[lin]
-        H = np.zeros((n, n))
-        for k in np.flatnonzero(b.degrees == 2):
-            idx = np.flatnonzero(b.exponents[k])
-            i, j = (idx[0], idx[0]) if idx.size == 1 else (idx[0], idx[1])
-            H[i, j] = H[j, i] = coef[k] * (2.0 if i == j else 1.0)
+        g, H = self._quadratic(coef)
         try:
             Uq = -np.linalg.solve(H, g)
         except np.linalg.LinAlgError:
@@ -254,6 +298,25 @@ class SOSRoute:
         if not np.all(np.isfinite(Uq)):
             return self.scale
         return np.where(self._free, np.maximum(1.0, np.abs(Uq)), self.scale)
+
+    def _refine(self, U, value, coef):
+        """D = 1: the truncated cost is an exact convex quadratic; refine U to its box
+        minimiser (DAQP), kept only if it is no worse (the engine's "auto" polish leaves
+        the first moments, ~1e-5 off in U on a flat cost)."""
+        import daqp
+
+        g, H = self._quadratic(coef)
+        n = g.size
+        lb = np.maximum(np.tile(self.ocp.lb, self.ocp.n_p), -1e30)
+        ub = np.minimum(np.tile(self.ocp.ub, self.ocp.n_p), 1e30)
+        H = H + 1e-14 * max(1.0, np.trace(H) / n) * np.eye(n)
+        x, _, flag, _ = daqp.solve(H, g, np.zeros((0, n)), ub, lb)
+        x = np.asarray(x, float)
+        if flag > 0 and np.all(np.isfinite(x)):
+            f = float(self.algebra.high.evaluate(coef, x))
+            if f <= value:
+                return x, f
+        return U, value
 
     def _pick(self, res, coef, scale):
         """The extracted minimiser with the lowest truncated cost, in U (None if none)."""
@@ -269,6 +332,8 @@ class SOSRoute:
         ocp = self.ocp
         U, tval = self._pick(res, coef, scale)
         extracted = U is not None
+        if extracted and self.settings.D == 1:
+            U, tval = self._refine(U, tval, coef)
         if not extracted:
             U = pred.center.reshape(-1)
             tval = float(self.algebra.high.evaluate(coef, U))
@@ -286,7 +351,7 @@ class SOSRoute:
             "truncated_cost": tval, "gap": (tval - bound) if bound is not None else float("nan"),
             "rank": cert.rank, "flat": cert.flat, "extraction": cert.extraction,
             "sos_status": str(res.status), "bound_source": res.bound_source, "times": times,
-            "D": self.settings.D, "order": self.settings.relaxation_order,
+            "D": self.settings.D, "order": self.settings.relaxation_order, "rebuilds": self.rebuilds,
             "sizes": {"psd_blocks": list(res.sizes["psd_blocks"]),
                       "equations": res.sizes["equations"]},
             "prediction": pred,

@@ -1,0 +1,104 @@
+"""PolyNMPC on the SOS engine: per-step time, Clarabel's share, and the closed loops.
+
+Usage: python benchmarks/bench_polynmpc.py [--out benchmarks/results/polynmpc.json]
+
+For each configuration a full closed-loop run (paper preset, 100 steps or until the
+divergence criterion fires) with the compiled parametric SDP.  Per step:
+
+- ``step``: the controller's wall time (coefficients of the truncated cost from the
+  measured state, data update, SDP solve, SOS post-processing, extraction, rollout);
+- ``clarabel``: Clarabel's own solve time, the smaller of its reported ``solve_time``
+  and the wall time of the ``solve()`` call (so the overhead below is not understated);
+- ``overhead = 1 - sum(clarabel) / sum(step)`` (issue 6 target: <= 20%).
+
+It also records the KPIs of scenarios 1-3 beside the paper's PolyNMPC rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+import experiments
+from experiments import provenance
+
+#: (label, scenario, overrides of controllers.polynmpc)
+CONFIGS = (
+    ("s1 n_p=1 D=2", "scenario1", {"n_p": 1}),
+    ("s1 n_p=2 D=2 (default)", "scenario1", {}),
+    ("s2 n_p=2 D=2 (default)", "scenario2", {}),
+    ("s3 n_p=2 D=2 (default)", "scenario3", {}),
+    ("s1 n_p=2 D=2 l2 d=4", "scenario1", {"expansion": "l2"}),
+    ("s2 n_p=2 D=2 l2 d=4", "scenario2", {"expansion": "l2"}),
+    ("s1 n_p=10 D=1", "scenario1", {"n_p": 10, "D": 1}),
+    ("s2 n_p=10 D=1", "scenario2", {"n_p": 10, "D": 1}),
+    ("s3 n_p=10 D=1", "scenario3", {"n_p": 10, "D": 1}),
+)
+#: paper Tables 1-3, PolyNMPC row (e_RMS, EE); scenario 3: N/A (failed)
+PAPER = {"scenario1": (0.069, 0.98), "scenario2": (0.0323, 5.3414), "scenario3": (None, None)}
+
+
+def machine() -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import clarabel
+    import scipy
+
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "scipy": scipy.__version__, "clarabel": clarabel.__version__,
+            "load_average": list(os.getloadavg())}
+
+
+def run(label: str, scenario: str, overrides: dict) -> dict:
+    sets = [f"controllers.polynmpc.{k}={json.dumps(v)}" for k, v in overrides.items()]
+    s = experiments.load_scenario(scenario, sets, controller="polynmpc")
+    r = experiments.run_scenario(s)
+    inf = r.sim.infos
+    step = np.array([i["step_s"] for i in inf])
+    own = np.array([min(i["clarabel_s"], i["sdp_wall_s"]) for i in inf])
+    coef = np.array([i["coefficients_s"] for i in inf])
+    post = np.array([i["sos_post_s"] for i in inf])
+    out = {"scenario": scenario, "settings": overrides, "status": r.status, "reason": r.reason,
+           "message": r.message, "steps": r.sim.steps,
+           "metrics": {k: r.metrics[k] for k in ("e_rms", "ee_paper_hours", "final_error",
+                                                  "e_rms_paper", "ee_l2", "delta_v_mps")},
+           "certified": int(sum(i["certified"] for i in inf)),
+           "fallbacks": int(sum(1 for i in inf if i["fallback"])),
+           "median_step_ms": 1e3 * float(np.median(step)),
+           "median_clarabel_ms": 1e3 * float(np.median(own)),
+           "median_coefficients_ms": 1e3 * float(np.median(coef)),
+           "median_sos_post_ms": 1e3 * float(np.median(post)),
+           "overhead": float(1 - own.sum() / step.sum()),
+           "paper": PAPER[scenario]}
+    print(f"{label:26s} {r.status:9s} {r.sim.steps:3d} steps  e_rms {out['metrics']['e_rms']:.4f}  "
+          f"EE {out['metrics']['ee_paper_hours']:.3f}  step {out['median_step_ms']:7.1f} ms  "
+          f"clarabel {out['median_clarabel_ms']:7.1f} ms  overhead {100 * out['overhead']:5.1f}%  "
+          f"certified {out['certified']}/{len(inf)}  fallbacks {out['fallbacks']}")
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "polynmpc.json"))
+    ap.add_argument("--only", help="run only the configurations whose label contains this text")
+    args = ap.parse_args()
+    runs = {label: run(label, sc, ov) for label, sc, ov in CONFIGS
+            if not args.only or args.only in label}
+    doc = {"machine": machine(), "runs": runs, "provenance": provenance()}
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(experiments.json_safe(doc), indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
