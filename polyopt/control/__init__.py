@@ -37,3 +37,4 @@ from ._polynmpc import (
     polynmpc_ocp as polynmpc_ocp,
     polynomial_prediction_map as polynomial_prediction_map,
 )
+from ._rti import RTIMPC as RTIMPC, RTIMPCSettings as RTIMPCSettings, rti_prediction as rti_prediction

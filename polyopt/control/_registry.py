@@ -26,6 +26,7 @@ CONTROLLERS: dict[str, tuple[str, str, str]] = {
     "regulation": ("polyopt.control._regulation", "RegulationSettings", "Regulation"),
     "mr-regulation": ("polyopt.control._mr", "MRRegulationSettings", "MRRegulation"),
     "mr-mpc": ("polyopt.control._mrmpc", "MRMPCSettings", "MRMPC"),
+    "rti-mpc": ("polyopt.control._rti", "RTIMPCSettings", "RTIMPC"),
     "polynmpc": ("polyopt.control._polynmpc", "PolyNMPCSettings", "PolyNMPC"),
 }
 

@@ -23,3 +23,13 @@ from ._sos_route import (
     box_matrix as box_matrix,
     solve_sos as solve_sos,
 )
+from ._rti import (
+    RTI_ROUTES as RTI_ROUTES,
+    RTIFeedback as RTIFeedback,
+    RTISettings as RTISettings,
+    RealTimeIteration as RealTimeIteration,
+)
+from ._rti_c import CKernel as CKernel, build_c_kernel as build_c_kernel, c_compiler as c_compiler
+from ._rti_c import python_to_c as python_to_c
+from ._rti_condense import condense as condense, linearise as linearise
+from ._rti_qp import QP_SOLVERS as QP_SOLVERS, DAQPWorkspace as DAQPWorkspace, OSQPCold as OSQPCold

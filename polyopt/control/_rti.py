@@ -1,0 +1,364 @@
+"""RTI MPC: the MR MPC problem (or plain tracking NMPC) by real-time iteration (Sec. V.E).
+
+Every delta_bar the controller answers with one Gauss-Newton QP of the OCP
+
+    min_U sum_{i=1..n_p} ||q(k+i) - r(k+i)||^2_Q + ||u(k+i-1)||^2_R,  lb <= u <= ub,
+
+(``polyopt.mpc.RealTimeIteration``), on the circular prediction map of MR MPC.
+The references r are the MR planner's planned states (``reference = "planner"``,
+the paper's scheme; replanned every delta = 2 delta_bar) or the quasi-halo
+reference itself (``reference = "orbit"``, plain tracking NMPC).
+
+One call at sample k does the feedback for k (the QP at the measured state) and
+then the preparation for k + 1 (shift, references, linearisation, condensing,
+factorisation): everything that does not need the measurement.  With
+``plan_from = "predicted"`` the planner runs in that preparation from the
+predicted state q(k+1|k); with "measured" it runs at the planning sample from the
+measured state, as MR MPC does, and the preparation of that sample is then done
+at the sample (``info["prep_at_sample"]``).
+
+The first step (and the step after a failure, if ``reinitialise``) solves the OCP
+to convergence with ``polyopt.mpc.solve_nlp`` from ``starts`` (lowest cost wins).
+``iteration = "converged"`` solves every step that way from the shifted previous
+solution: the fully converged NMPC that RTI is compared with.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import models
+from polyopt.errors import SettingsError
+from polyopt.mpc import (CallableMap, NLPSettings, RealTimeIteration, RTISettings, TrackingOCP,
+                         build_c_kernel, c_compiler, solve_nlp)
+
+from ._context import ControlContext
+from ._mr import MRPlanner, MRRegulationSettings
+from ._mrmpc import DEFAULT_Q, DEFAULT_R, circular_prediction_map
+from ._protocol import ControlPlan
+
+__all__ = ["RTIMPCSettings", "RTIMPC", "rti_prediction"]
+
+_CHOICES = {"reference": ("planner", "orbit"), "plan_from": ("predicted", "measured"),
+            "prediction": ("lie", "rk4"), "route": ("auto", "c", "numpy"),
+            "iteration": ("rti", "converged"), "fallback": ("previous", "planner", "zero")}
+_STARTS = ("previous", "zero", "planner", "rti")
+#: the paper's RTI horizon (Sec. V.E)
+DEFAULT_N_P = 30
+
+
+def _opt_int(v, name):
+    if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+        raise SettingsError(f"`{name}` must be an integer >= 1, got {v!r}.")
+
+
+def _weights(v, name: str, n: int) -> tuple:
+    if not isinstance(v, (tuple, list)) or len(v) != n:
+        raise SettingsError(f"`{name}` must hold {n} numbers, got {v!r}.")
+    if any(isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x) or x < 0
+           for x in v):
+        raise SettingsError(f"`{name}` must hold finite numbers >= 0, got {v!r}.")
+    return tuple(float(x) for x in v)
+
+
+@dataclass(frozen=True)
+class RTIMPCSettings:
+    """Settings of RTI MPC.
+
+    Parameters
+    ----------
+    n_p, n_hat_p : int, optional
+        MPC horizon, or planning steps with n_p = 2 n_hat_p (give either or
+        both consistently).  Default n_p = 30 (paper Sec. V.E).
+    reference : {"planner", "orbit"}
+        MR planner's states (MR MPC) or the quasi-halo reference (plain NMPC).
+    plan_from : {"predicted", "measured"}
+        State the planner starts from (see the module docstring).
+    q_weight, r_weight : tuple
+        Diagonals of Q (6) and R (3, > 0); defaults as MR MPC.
+    prediction : {"lie", "rk4"}; lie_order : int
+        The circular prediction map (order, or RK4 sub-steps).
+    route : {"auto", "c", "numpy"}
+        Linearisation/condensing in generated C (Lie map only) or NumPy; "auto"
+        takes C when a compiler is found and the map is the Lie map.
+    qp_solver : {"daqp", "osqp"}; qp_max_iter : int; qp_warm_start, tentative_solve : bool
+        See :class:`polyopt.mpc.RTISettings`.
+    iteration : {"rti", "converged"}
+        One QP per sample, or Gauss-Newton to convergence every sample.
+    starts : tuple of {"previous", "zero", "planner"}
+        Initial guesses of the converged solves of the first step and of a
+        re-initialisation; all are solved and the lowest cost wins ("previous"
+        is the shifted last iterate, when there is one).
+    converged_starts : tuple of {"rti", "previous", "zero", "planner"}
+        The same for the other steps of ``iteration = "converged"`` and the first
+        ``init_steps``.  Default "rti": Gauss-Newton continued from this sample's
+        RTI step, i.e. the local solution RTI approximates.  The shifted previous
+        solution ("previous") is a poor start here: rolled out from the measured
+        state over n_p = 30 steps of the unstable dynamics near L2 its cost is
+        1e4-1e7 times the optimum, and Gauss-Newton from it can stop in a poor
+        local minimum (benchmarks/RESULTS.md, RTI MPC).
+    init_steps : int
+        Samples from the start that are solved to convergence (RTI takes over
+        after them; 1: only the first).
+    nlp_max_iter, nlp_tol
+        Settings of those solves (``solve_nlp`` "gn").
+    fallback : {"previous", "planner", "zero"}
+        Control when the QP (or the converged solve) fails: u_0 of the shifted
+        previous solution, the planner's control, or zero (clipped to the box).
+    reinitialise : bool
+        After a failed step, re-initialise by a converged solve.
+    planner : MRRegulationSettings
+    """
+
+    n_p: int | None = None
+    n_hat_p: int | None = None
+    reference: str = "planner"
+    plan_from: str = "predicted"
+    q_weight: tuple = DEFAULT_Q
+    r_weight: tuple = DEFAULT_R
+    prediction: str = "lie"
+    lie_order: int = 3
+    route: str = "auto"
+    qp_solver: str = "daqp"
+    qp_max_iter: int = 1000
+    qp_warm_start: bool = True
+    tentative_solve: bool = True
+    iteration: str = "rti"
+    starts: tuple = ("previous", "zero", "planner")
+    converged_starts: tuple = ("rti",)
+    nlp_max_iter: int = 300
+    nlp_tol: float = 1e-10
+    fallback: str = "previous"
+    reinitialise: bool = True
+    init_steps: int = 1
+    planner: MRRegulationSettings = field(default_factory=MRRegulationSettings)
+
+    def __post_init__(self) -> None:
+        _opt_int(self.n_p, "n_p")
+        _opt_int(self.n_hat_p, "n_hat_p")
+        if self.n_p is not None and self.n_hat_p is not None and self.n_p != 2 * self.n_hat_p:
+            raise SettingsError(f"`n_p` must equal 2 n_hat_p when both are given, got n_p = "
+                                f"{self.n_p} and n_hat_p = {self.n_hat_p}.")
+        for name, allowed in _CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise SettingsError(f"`{name}` must be one of {list(allowed)}, got {getattr(self, name)!r}.")
+        object.__setattr__(self, "q_weight", _weights(self.q_weight, "q_weight", 6))
+        object.__setattr__(self, "r_weight", _weights(self.r_weight, "r_weight", 3))
+        if min(self.r_weight) <= 0:
+            raise SettingsError(f"`r_weight` must be > 0 (the condensed Hessian is factorised), "
+                                f"got {self.r_weight!r}.")
+        _opt_int(self.lie_order, "lie_order")
+        for name in ("starts", "converged_starts"):
+            starts = tuple(getattr(self, name))
+            allowed = _STARTS if name == "converged_starts" else _STARTS[:3]
+            if not starts or any(x not in allowed for x in starts):
+                raise SettingsError(f"`{name}` must be a non-empty list of {list(allowed)}, "
+                                    f"got {getattr(self, name)!r}.")
+            object.__setattr__(self, name, starts)
+        _opt_int(self.init_steps, "init_steps")
+        if not isinstance(self.reinitialise, bool):
+            raise SettingsError(f"`reinitialise` must be true or false, got {self.reinitialise!r}.")
+        NLPSettings("gn", self.nlp_max_iter, self.nlp_tol)
+        self.rti_settings("numpy")  # validates qp_solver, qp_max_iter, qp_warm_start, tentative_solve
+
+    @property
+    def horizon(self) -> int:
+        """n_p."""
+        if self.n_p is not None:
+            return self.n_p
+        return 2 * self.n_hat_p if self.n_hat_p is not None else DEFAULT_N_P
+
+    def rti_settings(self, route: str) -> RTISettings:
+        return RTISettings(route, self.qp_solver, self.qp_max_iter, self.qp_warm_start,
+                           self.tentative_solve)
+
+
+def rti_prediction(context: ControlContext, s: RTIMPCSettings):
+    """(prediction map, C kernel or None, route) for the settings.
+
+    With the C route the map's values and Jacobians come from the compiled kernel
+    (the same generated expressions), so the converged solves use it too.
+    """
+    m = circular_prediction_map(context.preset, context.delta_bar, s.prediction, s.lie_order)
+    want_c = s.route == "c" or (s.route == "auto" and s.prediction == "lie" and c_compiler())
+    if not want_c:
+        return m, None, "numpy"
+    if s.prediction != "lie":
+        raise SettingsError(f"`route` 'c' supports `prediction` 'lie' only, got {s.prediction!r}.")
+    kernel = build_c_kernel(m.fun.function.source, 6, 3)
+    return CallableMap(6, 3, context.delta_bar, kernel, kernel.jac,
+                       description=f"{m.description} (C)"), kernel, "c"
+
+
+class RTIMPC:
+    """RTI MPC (see the module docstring), one control per delta_bar."""
+
+    name = "rti-mpc"
+
+    def __init__(self, context: ControlContext, settings: RTIMPCSettings | None = None):
+        s = self.settings = settings or RTIMPCSettings()
+        self.context = context
+        self.period = db = context.delta_bar
+        self.n_p = s.horizon
+        self.n_hat_p = (self.n_p + 1) // 2
+        self.planner = MRPlanner(context, s.planner)
+        self.orbit = models.Reference(context.exo)
+        bound = context.u_max
+        m, kernel, self.route = rti_prediction(context, s)
+        self.ocp = TrackingOCP(m, self.n_p, np.diag(s.q_weight), np.diag(s.r_weight),
+                               lb=None if math.isinf(bound) else -bound,
+                               ub=None if math.isinf(bound) else bound, name="rti-mpc")
+        self.rti = RealTimeIteration(self.ocp, s.rti_settings(self.route), kernel)
+        self.nlp = NLPSettings("gn", s.nlp_max_iter, s.nlp_tol)
+        self._steps = np.arange(1, self.n_p + 1) * db
+        self.reset(0.0, np.zeros(6))
+
+    def reset(self, t0: float, q0: np.ndarray) -> None:
+        self._k = 0
+        self._plan = None
+        self._init = True
+        self._prepared = False
+        self._U = None       # the shifted previous iterate
+
+    # -- references -------------------------------------------------------------
+    def _references(self, t: float, q_plan: np.ndarray | None, k: int):
+        """(ref, planned_u, plan_s): the window of sample k at time t."""
+        t0 = time.perf_counter()
+        if self.settings.reference == "orbit":
+            return self.orbit.state(t + self._steps), None, 0.0
+        if k % 2 == 0 or self._plan is None:
+            self._plan = self.planner.plan(t, q_plan, self.n_hat_p + 1)
+        ref, pu = self._plan.window(t, self.n_p)
+        return ref, pu, time.perf_counter() - t0
+
+    # -- the step -----------------------------------------------------------------
+    def __call__(self, t: float, q: np.ndarray) -> ControlPlan:
+        t0 = time.perf_counter()
+        q = np.asarray(q, dtype=float)
+        k = self._k
+        self._k += 1
+        if not np.all(np.isfinite(q)):
+            u, info = self._fail(t, q, "numerical_error", "non-finite measured state")
+        elif self._init:
+            u, info = self._init_step(t, q, k)
+        else:
+            u, info = self._rti_step(t, q, k)
+        info["step_s"] = time.perf_counter() - t0
+        return ControlPlan(((self.period, u),), info)
+
+    def _init_step(self, t, q, k):
+        """A converged solve from ``starts`` (first step, re-initialisation)."""
+        ref, pu, plan_s = self._references(t, q, k)
+        sol, tried = self._solve(q, ref, pu, self.settings.starts, {})
+        if not (sol.success and np.all(np.isfinite(sol.U))):
+            u, info = self._fail(t, q, sol.status, sol.message, pu)
+            info.update(plan_at_sample_s=plan_s, starts=tried)
+            return u, info
+        info = {**self._accept(sol, q, "init", tried), "plan_at_sample_s": plan_s}
+        info.update(self._prepare(t + self.period, k + 1))
+        return sol.U[0], info
+
+    def _accept(self, sol, q, mode, tried) -> dict:
+        """Take a converged solution as the iterate (shifted for the next sample)."""
+        self._init = False
+        X = np.vstack([q, sol.X])
+        self._U = np.vstack([sol.U[1:], sol.U[-1:]])
+        self.rti.initialise(X[1], self._U, np.vstack([X[1:], X[-1:]]))
+        return {"status": sol.status, "qp_status": None, "message": sol.message, "mode": mode,
+                "iterations": sol.iterations, "solve_s": sol.solve_s, "cost": sol.cost,
+                "fallback": None, "starts": tried, "route": self.route}
+
+    def _solve(self, q, ref, pu, starts, extra):
+        """Converged Gauss-Newton from every start; the lowest cost wins."""
+        guesses = {"previous": self._U, "zero": np.zeros((self.n_p, 3)),
+                   "planner": None if pu is None else self.ocp.clip(pu), **extra}
+        best, tried, total = None, {}, 0.0
+        for name in starts:
+            if guesses.get(name) is None:
+                continue
+            sol = solve_nlp(self.ocp, q, ref, guesses[name], self.nlp)
+            tried[name] = (sol.status, sol.cost)
+            total += sol.solve_s
+            if best is None or (sol.success and (not best.success or sol.cost < best.cost)):
+                best = sol
+        if best is None:  # none of the starts exists yet: start from zero
+            best = solve_nlp(self.ocp, q, ref, None, self.nlp)
+            tried["zero"] = (best.status, best.cost)
+            total += best.solve_s
+        object.__setattr__(best, "solve_s", total)
+        return best, tried
+
+    def _rti_step(self, t, q, k):
+        """Feedback for sample k (then polishing, for "converged"), preparation of k + 1."""
+        pre = self._prepare(t, k, q) if not self._prepared else {}
+        fb = self.rti.feedback(q)
+        ok, prev = fb.success, self.rti.U[0].copy()
+        u = np.clip(fb.u, self.ocp.lb, self.ocp.ub) if ok else self._fallback_control(t, q, prev=prev)
+        info = {"status": fb.status, "qp_status": fb.status, "message": fb.message, "mode": "rti",
+                "iterations": fb.iterations, "qp_s": fb.qp_s, "feedback_s": fb.feedback_s,
+                "fallback": None if ok else self.settings.fallback, "route": self.route,
+                "prep_at_sample": bool(pre), "prep_at_sample_s": pre.get("prep_s", 0.0),
+                "plan_at_sample_s": pre.get("plan_s", 0.0)}
+        ref = self.rti.reference.copy()
+        _, Un = self.rti.shift()
+        self._U = self.rti.U
+        if ok and (self.settings.iteration == "converged" or k < self.settings.init_steps):
+            u, ok, info = self._polish(t, q, ref, Un, prev, info)
+        if not ok and self.settings.reinitialise:
+            self._init, self._prepared = True, False
+        else:
+            self._init = False  # without re-initialisation RTI goes on from the shifted iterate
+            info.update(self._prepare(t + self.period, k + 1))
+        return u, info
+
+    def _polish(self, t, q, ref, U_rti, prev, info):
+        """Gauss-Newton to convergence from the RTI step (and the other starts)."""
+        pu = self._plan.window(t, self.n_p)[1] if self._plan is not None else None
+        sol, tried = self._solve(q, ref, pu, self.settings.converged_starts, {"rti": U_rti})
+        if not (sol.success and np.all(np.isfinite(sol.U))):
+            u, fail = self._fail(t, q, sol.status, sol.message, pu, prev, "converged")
+            return u, False, {**info, **fail, "starts": tried}
+        rti_u = info.pop("status"), info.pop("iterations")
+        info = {**info, **self._accept(sol, q, "converged", tried), "rti_status": rti_u[0],
+                "rti_iterations": rti_u[1]}
+        return sol.U[0], True, info
+
+    def _prepare(self, t_next: float, k_next: int, q_meas=None) -> dict:
+        """Preparation of sample k_next (or nothing yet if its plan needs the measurement)."""
+        t0 = time.perf_counter()
+        s = self.settings
+        planning = s.reference == "planner" and k_next % 2 == 0
+        if planning and s.plan_from == "measured" and q_meas is None:
+            self._prepared = False
+            return {"prep_s": 0.0, "plan_s": 0.0}
+        q_plan = q_meas if q_meas is not None else self.rti.S[0]
+        ref, _, plan_s = self._references(t_next, q_plan, k_next)
+        times = self.rti.prepare(ref)
+        self._prepared = True
+        times["prep_status"] = times.pop("status")
+        return {"prep_s": time.perf_counter() - t0, "plan_s": plan_s, **times}
+
+    # -- failures -------------------------------------------------------------------
+    def _fallback_control(self, t, q, pu=None, prev=None) -> np.ndarray:
+        """The fallback control, clipped; "previous" is zero when there is no previous solution."""
+        fb = self.settings.fallback
+        u = np.zeros(3)
+        if fb == "previous":
+            prev = prev if prev is not None else (self._U[0] if self._U is not None else None)
+            u = u if prev is None else prev
+        elif fb == "planner" and np.all(np.isfinite(q)):
+            if pu is None:
+                pu = self.planner.plan(t, q, self.n_hat_p + 1).window(t, self.n_p)[1]
+            u = pu[0]
+        return np.clip(np.nan_to_num(u), self.ocp.lb, self.ocp.ub)
+
+    def _fail(self, t, q, status, message, pu=None, prev=None, mode="init"):
+        """Fallback control and the info of a failed step; the next step re-initialises."""
+        u = self._fallback_control(t, q, pu, prev)
+        self._init, self._prepared = True, False
+        return u, {"status": status, "qp_status": None, "message": message, "mode": mode,
+                   "fallback": self.settings.fallback, "route": self.route}

@@ -1,0 +1,290 @@
+"""Real-time iteration (Diehl): one Gauss-Newton QP per sample, preparation and feedback.
+
+For the :class:`~polyopt.mpc.TrackingOCP` the iterate is a set of shooting nodes
+``s_0..s_N`` and controls ``u_0..u_{N-1}``.  One sample is:
+
+preparation (before the measurement)
+    with single shooting (default) roll the nodes out from the predicted state
+    s_0 under the controls, ``s_{i+1} = F(s_i, u_i)``, so that the iterate is a
+    trajectory of the model; with multiple shooting keep the nodes of the last
+    step (the gaps ``F(s_i, u_i) - s_{i+1}`` enter the condensing).  Linearise
+    the map at all nodes (one batched call, or in C), condense to the
+    dense QP in dU (``_rti_condense.py``), factorise its Hessian and hand it to the
+    QP workspace with the bounds ``lb - u <= dU <= ub - u``; optionally solve it
+    once at the predicted state (``dx0 = 0``) so that the feedback starts from the
+    factorised active set;
+feedback (at the measurement q)
+    ``dx0 = q - s_0`` enters the gradient linearly, ``g + Mx dx0``; one QP solve;
+    the control is ``u_0 + dU_0``;
+shift (after the feedback, part of the next preparation)
+    ``u <- u + dU``, shifted by one stage (the last control repeated).  Single
+    shooting: the new s_0 is the model's prediction F(q, u_0 + dU_0) of the next
+    measurement.  Multiple shooting: the nodes move by the linearised step
+    (``_rti_condense.nodes``) and are shifted (the last node repeated).
+
+Multiple shooting is Newton's method on the gaps too, but near L2 the map is
+strongly unstable over a long horizon (errors grow by about e^{2.5 t}), and a full
+QP step far from the solution can leave gaps of order one; single shooting keeps
+the iterate a model trajectory (benchmarks/RESULTS.md, RTI MPC).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from polyopt.errors import SettingsError
+
+from ._ocp import TrackingOCP
+from ._rti_c import CKernel
+from ._rti_condense import condense, linearise, nodes, rollout
+from ._rti_qp import QP_SOLVERS, DAQPWorkspace, OSQPCold
+
+__all__ = ["RTISettings", "RealTimeIteration", "RTIFeedback", "RTI_ROUTES"]
+
+RTI_ROUTES = ("auto", "c", "numpy")
+SHOOTING = ("single", "multiple")
+
+
+def _positive_int(v, name: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+        raise SettingsError(f"`{name}` must be an integer >= 1, got {v!r}.")
+    return int(v)
+
+
+@dataclass(frozen=True)
+class RTISettings:
+    """Settings of the real-time iteration.
+
+    Parameters
+    ----------
+    route : {"auto", "c", "numpy"}
+        Linearisation and condensing in generated C (needs a compiler and a
+        :class:`~polyopt.mpc.CKernel`) or in NumPy; "auto" takes C when a kernel is
+        given.
+    qp_solver : {"daqp", "osqp"}
+        "daqp": persistent active-set workspace, warm (default); "osqp": OSQP
+        from scratch at every sample (for comparison).
+    qp_max_iter : int
+        QP iteration limit; reaching it is the status "iteration_limit".
+    qp_warm_start : bool
+        Start DAQP from the active set of the previous QP shifted by one stage.
+    tentative_solve : bool
+        Solve the QP at the predicted state in the preparation (DAQP then
+        starts the feedback from that factorised active set).
+    shooting : {"single", "multiple"}
+        See the module docstring.
+    """
+
+    route: str = "auto"
+    qp_solver: str = "daqp"
+    qp_max_iter: int = 1000
+    qp_warm_start: bool = True
+    tentative_solve: bool = True
+    shooting: str = "single"
+
+    def __post_init__(self) -> None:
+        if self.shooting not in SHOOTING:
+            raise SettingsError(f"`shooting` must be one of {list(SHOOTING)}, got {self.shooting!r}.")
+        if self.route not in RTI_ROUTES:
+            raise SettingsError(f"`route` must be one of {list(RTI_ROUTES)}, got {self.route!r}.")
+        if self.qp_solver not in QP_SOLVERS:
+            raise SettingsError(f"`qp_solver` must be one of {list(QP_SOLVERS)}, got {self.qp_solver!r}.")
+        _positive_int(self.qp_max_iter, "qp_max_iter")
+        for name in ("qp_warm_start", "tentative_solve"):
+            if not isinstance(getattr(self, name), bool):
+                raise SettingsError(f"`{name}` must be true or false, got {getattr(self, name)!r}.")
+
+
+@dataclass(frozen=True, eq=False)
+class RTIFeedback:
+    """What the feedback phase returns.
+
+    Attributes
+    ----------
+    status : str
+        QP status (one of ``SOLVER_STATUSES``); the control is only meaningful
+        when it is "optimal" or "optimal_inaccurate".
+    u : (n_u,) ndarray
+        ``u_0 + dU_0``, not clipped.
+    message : str
+    iterations : int
+        QP iterations of the feedback solve.
+    qp_s, feedback_s : float
+        Time of the QP solve call and of the whole feedback phase (seconds).
+    """
+
+    status: str
+    u: np.ndarray
+    message: str
+    iterations: int
+    qp_s: float
+    feedback_s: float
+
+    @property
+    def success(self) -> bool:
+        return self.status in ("optimal", "optimal_inaccurate")
+
+
+class RealTimeIteration:
+    """RTI on one tracking OCP (see the module docstring).
+
+    Parameters
+    ----------
+    ocp : TrackingOCP
+    settings : RTISettings
+    kernel : CKernel, optional
+        The compiled route of ``ocp.map`` (:func:`~polyopt.mpc.build_c_kernel`).
+
+    Raises
+    ------
+    SettingsError
+        ``route = "c"`` without a kernel, or a kernel of other dimensions.
+    """
+
+    def __init__(self, ocp: TrackingOCP, settings: RTISettings | None = None,
+                 kernel: CKernel | None = None):
+        s = self.settings = settings or RTISettings()
+        if not isinstance(ocp, TrackingOCP):
+            raise SettingsError(f"`ocp` must be a TrackingOCP, got {type(ocp).__name__}.")
+        if s.route == "c" and kernel is None:
+            raise SettingsError("`route` 'c' needs a compiled kernel (`kernel`), got None.")
+        if kernel is not None and (kernel.n_x, kernel.n_u) != (ocp.n_x, ocp.n_u):
+            raise SettingsError(f"`kernel` has (n_x, n_u) = {(kernel.n_x, kernel.n_u)}, "
+                                f"the OCP {(ocp.n_x, ocp.n_u)}.")
+        self.ocp = ocp
+        self.kernel = kernel if s.route in ("c", "auto") else None
+        self.route = "c" if self.kernel is not None else "numpy"
+        N, nx, nu = ocp.n_p, ocp.n_x, ocp.n_u
+        self._W = np.ascontiguousarray(ocp.C.T @ ocp.Q @ ocp.C)
+        self._lbt, self._ubt = np.tile(ocp.lb, N), np.tile(ocp.ub, N)
+        cls = DAQPWorkspace if s.qp_solver == "daqp" else OSQPCold
+        self.qp = cls(N * nu, nu, s.qp_max_iter, s.qp_warm_start)
+        self._buffers(N, nx, nu)
+        self.S = None
+        self.U = None
+        self._pending = None
+
+    def _buffers(self, N, nx, nu) -> None:
+        nc = nx + N * nu
+        self._F, self._A, self._B = np.zeros((N, nx)), np.zeros((N, nx, nx)), np.zeros((N, nx, nu))
+        self._G, self._L = np.zeros((N + 1, nx, nc)), np.zeros((N + 1, nx, nc))
+        self._H, self._g, self._Mx = np.zeros((N * nu, N * nu)), np.zeros(N * nu), np.zeros((N * nu, nx))
+        self._ref = np.zeros((N, self.ocp.C.shape[0]))
+        self._cost = np.zeros(1)
+        self._consts = [np.ascontiguousarray(x) for x in (self.ocp.C, self.ocp.Q, self.ocp.R)]
+
+    @property
+    def reference(self) -> np.ndarray:
+        """The references the current QP was prepared with, (n_p, n_y)."""
+        return self._ref
+
+    @property
+    def initialised(self) -> bool:
+        return self.S is not None
+
+    def initialise(self, q0, U, X=None) -> None:
+        """Set the iterate: controls U (n_p, n_u) and nodes X (n_p + 1, n_x), by rollout if None."""
+        ocp = self.ocp
+        U = np.array(U, dtype=float).reshape(ocp.n_p, ocp.n_u)
+        q0 = np.asarray(q0, dtype=float)
+        X = np.vstack([q0, ocp.rollout(q0, U)]) if X is None else np.array(X, dtype=float)
+        if X.shape != (ocp.n_p + 1, ocp.n_x):
+            raise SettingsError(f"`X` must have shape {(ocp.n_p + 1, ocp.n_x)}, got {X.shape}.")
+        self.S, self.U = np.ascontiguousarray(X), np.ascontiguousarray(U)
+        self._pending = None
+
+    def prepare(self, ref) -> dict:
+        """Linearise, condense and hand the QP to the workspace; returns the phase times."""
+        t0 = time.perf_counter()
+        ref = np.asarray(ref, dtype=float).reshape(self._ref.shape)
+        self._ref[...] = ref
+        self._linearise()
+        S, U = self.S, self.U
+        t1 = time.perf_counter()
+        if not (np.all(np.isfinite(self._A)) and np.all(np.isfinite(self._F))
+                and np.all(np.isfinite(self._B))):
+            self.qp.invalidate("numerical_error",
+                               "non-finite linearisation (the nodes left the map's domain)")
+            return {"linearise_s": t1 - t0, "condense_s": 0.0, "qp_prepare_s": 0.0,
+                    "tentative_iterations": 0, "status": "numerical_error", "cost": float("nan")}
+        cost = self._condense(S, U)
+        t2 = time.perf_counter()
+        status = self.qp.prepare(self._H, self._g, self._Mx, self._lbt - U.ravel(),
+                                 self._ubt - U.ravel())
+        it, decrease = 0, float("nan")
+        if status == "optimal" and self.settings.tentative_solve and self.qp.name == "daqp":
+            st, _, it, _ = self.qp.solve(np.zeros(self.ocp.n_x))
+            if st in ("optimal", "optimal_inaccurate"):
+                decrease = -2.0 * self.qp.last_objective
+        t3 = time.perf_counter()
+        return {"linearise_s": t1 - t0, "condense_s": t2 - t1, "qp_prepare_s": t3 - t2,
+                "tentative_iterations": it, "status": status, "cost": cost,
+                "predicted_decrease": decrease}
+
+    def _linearise(self) -> None:
+        S, U, k = self.S, self.U, self.kernel
+        single = self.settings.shooting == "single"
+        if k is not None and single:
+            k.rollout(S[0].copy(), U, S, self._F, self._A, self._B)
+        elif k is not None:
+            k.linearise(S, U, self._F, self._A, self._B)
+        elif single:
+            self.S, self._F, self._A, self._B = rollout(self.ocp.map, S[0], U)
+        else:
+            self._F, self._A, self._B = linearise(self.ocp.map, S[:-1], U)
+
+    def _condense(self, S, U) -> float:
+        """H, g, Mx into the buffers; returns the cost of the linear free response."""
+        ocp = self.ocp
+        if self.kernel is not None:
+            C, Q, R = self._consts
+            arrays = (self._A, self._B, self._F, S, U, self._ref, C, Q, R, self._W, self._G,
+                      self._L, self._H, self._g, self._Mx, self._cost)
+            self.kernel.lib.rti_condense(ocp.n_p, C.shape[0], *[a.ctypes.data for a in arrays])
+            return float(self._cost[0])
+        self._H, self._g, self._Mx, cost = condense(self._A, self._B, self._F, S, U, self._ref,
+                                                    ocp.C, ocp.Q, ocp.R, self._W)
+        return cost
+
+    def feedback(self, q) -> RTIFeedback:
+        """Solve the prepared QP at the measured state ``q``."""
+        t0 = time.perf_counter()
+        dx0 = np.asarray(q, dtype=float) - self.S[0]
+        t1 = time.perf_counter()
+        status, msg, it, du0 = self.qp.solve(dx0)
+        t2 = time.perf_counter()
+        ok = status in ("optimal", "optimal_inaccurate") and du0 is not None \
+            and bool(np.all(np.isfinite(du0)))
+        if not ok and status in ("optimal", "optimal_inaccurate"):
+            status, msg = "numerical_error", f"non-finite QP solution ({msg})"
+        u = self.U[0] + du0 if ok else np.full(self.ocp.n_u, np.nan)
+        self._pending = (dx0, ok)
+        return RTIFeedback(status, u, msg, it, t2 - t1, time.perf_counter() - t0)
+
+    def shift(self) -> tuple[np.ndarray, np.ndarray]:
+        """Apply the last QP step (dU = 0 if it failed) and shift by one stage.
+
+        Returns the nodes and controls before the shift (the new iterate's prediction).
+        """
+        if self._pending is None:
+            raise SettingsError("`shift` needs a `feedback` first.")
+        dx0, ok = self._pending
+        self._pending = None
+        N, nu = self.ocp.n_p, self.ocp.n_u
+        dU = self.qp.solution() if ok else np.zeros(N * nu)
+        Un = self.U + dU.reshape(N, nu)
+        Un = np.clip(Un, self.ocp.lb, self.ocp.ub)  # DAQP's feasibility tolerance
+        if self.kernel is not None:
+            X = np.empty_like(self.S)
+            self.kernel.lib.rti_nodes(N, *[a.ctypes.data for a in (
+                self._A, self._B, self._F, self.S, np.ascontiguousarray(dU), dx0, X)])
+        else:
+            X = nodes(self._A, self._B, self._F, self.S, dU, dx0)
+        if self.settings.shooting == "single":  # the model's prediction of the next measurement
+            X[1] = self.ocp.map(X[0], Un[0])
+        self.S = np.ascontiguousarray(np.vstack([X[1:], X[-1:]]))
+        self.U = np.ascontiguousarray(np.vstack([Un[1:], Un[-1:]]))
+        return X, Un

@@ -1,0 +1,254 @@
+"""The compiled route of real-time iteration: generated C loaded through ctypes.
+
+The code-generation layer emits each prediction map as straight-line Python
+(``CompiledFunction.source``: assignments of ``+ - * /``, ``numpy.sqrt`` and
+float constants, then one ``return`` of a tuple).  :func:`python_to_c` turns
+that function into C, and :func:`build_c_kernel` compiles it together with the
+linearisation loop, the O(N^2) condensing and the node update of
+``_rti_condense.py`` into one shared library, cached on disk by the hash of
+its source and the compiler flags.  Nothing here imports SymPy.
+"""
+
+from __future__ import annotations
+
+import ast
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from polyopt.errors import SettingsError, SolverError
+
+from ._rti_kernel import KERNEL_C
+
+__all__ = ["python_to_c", "build_c_kernel", "CKernel", "c_compiler"]
+
+_C_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-fno-math-errno")
+_BIN = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
+
+
+def c_compiler() -> str | None:
+    """The C compiler of the compiled route (``$CC``, else ``cc``/``gcc``), or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc"):
+        if name and shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+def _expr(node: ast.AST, names: dict) -> str:
+    if isinstance(node, ast.BinOp) and type(node.op) in _BIN:
+        return f"({_expr(node.left, names)} {_BIN[type(node.op)]} {_expr(node.right, names)})"
+    if isinstance(node, ast.BinOp) and isinstance(node.op, ast.Pow):
+        return f"pow({_expr(node.left, names)}, {_expr(node.right, names)})"
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        return f"({'-' if isinstance(node.op, ast.USub) else '+'}{_expr(node.operand, names)})"
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) \
+            and not isinstance(node.value, bool):
+        return repr(float(node.value))  # always a double: 1/2 must not be integer division
+    if isinstance(node, ast.Name):
+        if node.id not in names:
+            raise SettingsError(f"generated source uses the undefined name {node.id!r}.")
+        return names[node.id]
+    if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+            and isinstance(node.func.value, ast.Name) and node.func.value.id == "numpy"
+            and node.func.attr in ("sqrt", "exp", "log", "sin", "cos") and len(node.args) == 1):
+        return f"{node.func.attr}({_expr(node.args[0], names)})"
+    raise SettingsError(
+        f"generated source must use only + - * / ** and numpy.sqrt/exp/log/sin/cos on floats "
+        f"to be translated to C, got {ast.dump(node)[:80]!r}."
+    )
+
+
+def python_to_c(source: str, function: str, c_name: str) -> tuple[str, int, int]:
+    """Translate one straight-line generated function into C.
+
+    Parameters
+    ----------
+    source : str
+        Python source from the code-generation layer.
+    function : str
+        The function to translate (e.g. ``"value_and_jacobian"``).
+    c_name : str
+        Name of the C function ``static void c_name(const double *a, double *o)``.
+
+    Returns
+    -------
+    code : str
+    n_in, n_out : int
+        Numbers of scalar arguments and of returned values.
+
+    Raises
+    ------
+    SettingsError
+        If ``function`` is missing or uses a construct other than assignments and
+        one final ``return`` of a tuple of arithmetic expressions.
+    """
+    tree = ast.parse(source)
+    fns = [n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == function]
+    if not fns:
+        raise SettingsError(f"`source` must define a function {function!r}.")
+    fn = fns[0]
+    names = {a.arg: f"a[{i}]" for i, a in enumerate(fn.args.args)}
+    lines = [f"static void {c_name}(const double *a, double *o)", "{"]
+    for stmt in fn.body[:-1]:
+        if not (isinstance(stmt, ast.Assign) and len(stmt.targets) == 1
+                and isinstance(stmt.targets[0], ast.Name)):
+            raise SettingsError(f"generated source line {stmt.lineno} is not a plain assignment.")
+        tgt = stmt.targets[0].id
+        rhs = _expr(stmt.value, names)
+        names[tgt] = tgt
+        lines.append(f"    const double {tgt} = {rhs};")
+    ret = fn.body[-1]
+    if not (isinstance(ret, ast.Return) and isinstance(ret.value, ast.Tuple)):
+        raise SettingsError(f"{function!r} must end with `return (...)` of a tuple.")
+    for i, elt in enumerate(ret.value.elts):
+        lines.append(f"    o[{i}] = {_expr(elt, names)};")
+    lines.append("}")
+    return "\n".join(lines) + "\n", len(fn.args.args), len(ret.value.elts)
+
+
+@dataclass(frozen=True, eq=False)
+class CKernel:
+    """A loaded shared library of the compiled route.
+
+    Attributes
+    ----------
+    n_x, n_u : int
+    path : Path
+        The shared library.
+    lib : ctypes.CDLL
+    compile_s : float
+        Compiler time (0 on a cache hit).
+    """
+
+    n_x: int
+    n_u: int
+    path: Path
+    lib: ctypes.CDLL = field(repr=False)
+    compile_s: float = 0.0
+
+    def jac(self, q, u):
+        """(F, dF/dq, dF/du) at (q, u); leading dimensions broadcast (the map protocol)."""
+        q, u = np.asarray(q, dtype=float), np.asarray(u, dtype=float)
+        lead = np.broadcast_shapes(q.shape[:-1], u.shape[:-1])
+        Q = np.ascontiguousarray(np.broadcast_to(q, lead + (self.n_x,)).reshape(-1, self.n_x))
+        U = np.ascontiguousarray(np.broadcast_to(u, lead + (self.n_u,)).reshape(-1, self.n_u))
+        M = Q.shape[0]
+        F, A, B = np.empty((M, self.n_x)), np.empty((M, self.n_x, self.n_x)), \
+            np.empty((M, self.n_x, self.n_u))
+        self.linearise(Q, U, F, A, B)
+        return (F.reshape(lead + (self.n_x,)), A.reshape(lead + (self.n_x, self.n_x)),
+                B.reshape(lead + (self.n_x, self.n_u)))
+
+    def rollout(self, s0: np.ndarray, U: np.ndarray, S, F, A, B) -> None:
+        """Single shooting: S_0 = s0, S_{i+1} = F(S_i, U_i), with the linearisations."""
+        self.lib.rti_rollout(U.shape[0], s0.ctypes.data, U.ctypes.data, S.ctypes.data,
+                             F.ctypes.data, A.ctypes.data, B.ctypes.data)
+
+    def __call__(self, q, u):
+        """F(q, u) (computed with its Jacobians; a few microseconds per point)."""
+        return self.jac(q, u)[0]
+
+    def linearise(self, S: np.ndarray, U: np.ndarray, F, A, B) -> None:
+        """F_i = F(s_i, u_i), A_i, B_i for i < len(U) (C-contiguous float64 buffers)."""
+        self.lib.rti_linearise(U.shape[0], S.ctypes.data, U.ctypes.data, F.ctypes.data,
+                               A.ctypes.data, B.ctypes.data)
+
+
+def _machine_tag() -> str:
+    """CPU model and flags: the library is built for this CPU (-march=native)."""
+    import platform
+
+    tag = platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            lines = [ln for ln in fh if ln.startswith(("model name", "flags"))]
+        tag += "".join(sorted(set(lines)))
+    except OSError:
+        tag += platform.processor()
+    return tag
+
+
+def _cache_root() -> Path:
+    env = os.environ.get("POLYOPT_CACHE_DIR")
+    if env:
+        return Path(env).expanduser() / "rti-c"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg).expanduser() if xdg else Path.home() / ".cache") / "polyopt" / "rti-c"
+
+
+def _set_signatures(lib: ctypes.CDLL) -> None:
+    p, i = ctypes.c_void_p, ctypes.c_int
+    lib.rti_linearise.argtypes = [i, p, p, p, p, p]
+    lib.rti_linearise.restype = None
+    lib.rti_rollout.argtypes = [i, p, p, p, p, p, p]
+    lib.rti_rollout.restype = None
+    lib.rti_condense.argtypes = [i, i] + [p] * 16
+    lib.rti_condense.restype = None
+    lib.rti_nodes.argtypes = [i, p, p, p, p, p, p, p]
+    lib.rti_nodes.restype = None
+
+
+def build_c_kernel(source: str, n_x: int, n_u: int, *, function: str = "value_and_jacobian",
+                   cache: bool = True) -> CKernel:
+    """Compile the linearisation and condensing kernel of one prediction map.
+
+    Parameters
+    ----------
+    source : str
+        The code-generation layer's Python source of the map; ``function`` returns
+        F (n_x values) followed by the row-major Jacobian [dF/dq dF/du]
+        (n_x (n_x + n_u) values) for arguments (q, u).
+    n_x, n_u : int
+    cache : bool
+        Reuse a library compiled earlier from the same C source and flags.
+
+    Raises
+    ------
+    SettingsError
+        If there is no C compiler or the source does not have the expected arity.
+    SolverError
+        If the compiler fails (its own message is kept).
+    """
+    import time
+
+    cc = c_compiler()
+    if cc is None:
+        raise SettingsError("`route` 'c' needs a C compiler (set $CC), none was found; "
+                            "use route 'numpy'.")
+    body, n_in, n_out = python_to_c(source, function, "map_vj")
+    if n_in != n_x + n_u or n_out != n_x * (1 + n_x + n_u):
+        raise SettingsError(
+            f"`source` function {function!r} must take {n_x + n_u} scalars and return "
+            f"{n_x * (1 + n_x + n_u)} values (F and [dF/dq dF/du]), got {n_in} and {n_out}.")
+    code = (f"#define NX {n_x}\n#define NU {n_u}\n#include <math.h>\n#include <string.h>\n"
+            + body + KERNEL_C)
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False).stdout
+    key = hashlib.sha256("|".join([code, *_C_FLAGS, cc, version, _machine_tag()]).encode()
+                         ).hexdigest()[:32]
+    root = _cache_root()
+    path = root / f"rti_{key}.so"
+    t0 = time.perf_counter()
+    compile_s = 0.0
+    if not (cache and path.exists()):
+        root.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(dir=root) as tmp:
+            src = Path(tmp) / "kernel.c"
+            src.write_text(code)
+            out = Path(tmp) / "kernel.so"
+            res = subprocess.run([cc, *_C_FLAGS, str(src), "-o", str(out), "-lm"],
+                                 capture_output=True, text=True, check=False)
+            if res.returncode != 0:
+                raise SolverError("compiling the RTI kernel failed", status=str(res.returncode),
+                                  solver_message=res.stderr[-2000:])
+            os.replace(out, path)  # atomic: concurrent builders never see a partial file
+        compile_s = time.perf_counter() - t0
+    lib = ctypes.CDLL(str(path))
+    _set_signatures(lib)
+    return CKernel(n_x, n_u, path, lib, compile_s)
