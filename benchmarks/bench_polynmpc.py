@@ -11,7 +11,8 @@ divergence criterion fires) with the compiled parametric SDP.  Per step:
   and the wall time of the ``solve()`` call (so the overhead below is not understated);
 - ``overhead = 1 - sum(clarabel) / sum(step)`` (issue 6 target: <= 20%).
 
-It also records the KPIs of scenarios 1-3 beside the paper's PolyNMPC rows.
+It also records the KPIs of scenarios 1-3 beside the paper's PolyNMPC rows, and the
+size and solve time of one SDP against n_p and D (a state near the orbit, |u_i| <= 0.55).
 """
 
 from __future__ import annotations
@@ -25,7 +26,9 @@ from pathlib import Path
 import numpy as np
 
 import experiments
+import models
 from experiments import provenance
+from polyopt.control import ControlContext, PolyNMPC, PolyNMPCSettings
 
 #: (label, scenario, overrides of controllers.polynmpc)
 CONFIGS = (
@@ -88,6 +91,29 @@ def run(label: str, scenario: str, overrides: dict) -> dict:
     return out
 
 
+def sdp_sizes() -> dict:
+    """Median of 3 solves of one SDP per (n_p, D): PSD blocks, Clarabel and route times."""
+    pr = models.preset("paper")
+    ref = models.Reference(models.exosystem(pr))
+    q = ref.state(0.7) + np.array([1e-2, -5e-3, 5e-3, 0.0, 2e-2, 0.0])
+    out = {}
+    for n_p, D in ((1, 2), (2, 2), (3, 2), (2, 1), (5, 1), (10, 1)):
+        c = PolyNMPC(ControlContext(pr, 0.1, 0.55), PolyNMPCSettings(n_p=n_p, D=D))
+        sols = [c.route.solve(q, c.references(0.7)) for _ in range(3)]
+        own = [min(x.extra["times"]["solver"], x.extra["times"]["solve"]) for x in sols]
+        key = f"n_p={n_p} D={D}"
+        out[key] = {"variables": 3 * n_p, "order": D, "psd_blocks": sols[0].extra["sizes"]["psd_blocks"],
+                    "equations": sols[0].extra["sizes"]["equations"],
+                    "median_clarabel_ms": 1e3 * float(np.median(own)),
+                    "median_route_ms": 1e3 * float(np.median([x.solve_s for x in sols])),
+                    "iterations": sols[0].iterations, "status": sols[0].status,
+                    "certified": bool(sols[0].extra["certified"]), "build_s": c.route.build_s}
+        blocks = out[key]["psd_blocks"]
+        print(f"{key:12s} largest PSD block {max(blocks):4d} ({len(blocks)} blocks)  clarabel "
+              f"{out[key]['median_clarabel_ms']:9.1f} ms  route {out[key]['median_route_ms']:9.1f} ms")
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "polynmpc.json"))
@@ -95,7 +121,8 @@ def main() -> None:
     args = ap.parse_args()
     runs = {label: run(label, sc, ov) for label, sc, ov in CONFIGS
             if not args.only or args.only in label}
-    doc = {"machine": machine(), "runs": runs, "provenance": provenance()}
+    doc = {"machine": machine(), "runs": runs, "sdp_sizes": {} if args.only else sdp_sizes(),
+           "provenance": provenance()}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(experiments.json_safe(doc), indent=1) + "\n")
 

@@ -104,7 +104,8 @@ def _summary(c: Comparison, records: dict, closed: dict, probs: dict) -> list[di
                "mean_bound": _stat([r["bound"] for r in recs], np.mean),
                "mean_gap": _stat(gaps, np.mean), "max_gap": _stat(gaps, np.max),
                "max_certificate_gap": _stat(own, np.max),
-               "bounded_states": sum(np.isfinite(g) for g in gaps),
+               "bounded_states": int(sum(np.isfinite(g) for g in gaps)),
+               "own_bounds": sum(r["bound"] is not None for r in recs),
                "certified": (f"{sum(cert)}/{len(cert)}" if cert else "-"),
                "optimal": f"{sum(r['status'] == 'optimal' for r in recs)}/{len(recs)}",
                "mean_solve_ms": 1e3 * _stat([r["solve_s"] for r in recs], np.mean)}
@@ -158,7 +159,13 @@ def _fmt(v, spec: str) -> str:
 
 
 def comparison_table(result: ComparisonResult) -> str:
-    """The (formulation x solver) table as Markdown."""
+    """The (formulation x solver) table as Markdown.
+
+    "mean SOS bound" averages the states where the SOS route returned a bound (their
+    count in parentheses when some did not); "gap" is cost - the best SOS bound of the
+    same formulation at the same state, over the states that have one; "max cert. gap"
+    is the SOS route's own truncated cost at its point minus its bound.
+    """
     head = ("| formulation | solver | n_p | mean cost | mean SOS bound | mean gap | max gap | "
             "max cert. gap | certified | optimal | solve ms | closed loop | e_rms | EE (0.65 h) | "
             "delta-v m/s | step solve ms | fallbacks |")
@@ -168,7 +175,8 @@ def comparison_table(result: ComparisonResult) -> str:
         status = "-" if cl is None else (cl if cl == "ok" else f"{cl} ({r['cl_reason']})")
         lines.append("| " + " | ".join([
             r["formulation"], r["solver"], str(r["n_p"]), _fmt(r["mean_cost"], ".6g"),
-            _fmt(r["mean_bound"], ".6g"), _fmt(r["mean_gap"], ".2e"), _fmt(r["max_gap"], ".2e"),
+            _fmt(r["mean_bound"], ".6g") + ("" if r["route"] != "sos" or r["own_bounds"] == r["states"]
+                                            else f" ({r['own_bounds']}/{r['states']})"), _fmt(r["mean_gap"], ".2e"), _fmt(r["max_gap"], ".2e"),
             _fmt(r["max_certificate_gap"], ".2e"), r["certified"], r["optimal"], _fmt(r["mean_solve_ms"], ".1f"), status,
             _fmt(r.get("cl_e_rms"), ".4g"), _fmt(r.get("cl_ee_paper_hours"), ".4g"),
             _fmt(r.get("cl_delta_v_mps"), ".0f"), _fmt(r.get("cl_mean_solve_ms"), ".1f"),

@@ -205,7 +205,11 @@ class SOSRoute:
     magnitude of each component, so the box is O(1).  A component without a finite
     bound has no constraint, so its scale may change per solve: s = max(1, |U_q|)
     with U_q the stationary point of the quadratic part of the cost (without it,
-    scenario 1's first step, |u| ~ 5, ends "optimal_inaccurate" with no bound).
+    scenario 1's first step, |u| ~ 5, ends "optimal_inaccurate" with no bound).  Without
+    constraints the cost is also divided by its value at U = 0 (an MR MPC cost of
+    ~4e-3 on a scenario-1 state otherwise ends "optimal_inaccurate" with no bound; with
+    a box the division turns some "optimal" solves into "optimal_inaccurate" ones, so
+    it is not applied there); bounds are reported unscaled.
 
     Without any constraint the engine prunes the SOS basis by the Newton polytope of
     the objective's support, so the support must be the true one, not the dense
@@ -267,10 +271,12 @@ class SOSRoute:
         t1 = time.perf_counter()
         scale = self._solve_scale(coef)
         vscale = np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
-        values = self._template(coef * vscale)  # may compile: before looking up the problem
+        # without constraints: divide by the cost of U = 0 (see the class notes)
+        norm = float(coef[0]) if not self._cons and coef[0] > 1e-12 else 1.0
+        values = self._template(coef * vscale / norm)  # may compile: before looking up the problem
         self.problem.update(values)
         res = self.problem.solve()
-        return self._solution(res, coef, pred, q0, ref, scale, t0, t1)
+        return self._solution(res, coef, pred, q0, ref, scale, norm, t0, t1)
 
     def _quadratic(self, coef):
         """(g, H) of the degree <= 2 part of the cost: c_0 + g.U + U'HU / 2."""
@@ -328,7 +334,7 @@ class SOSRoute:
                 best, val = U, f
         return best, val
 
-    def _solution(self, res, coef, pred, q0, ref, scale, t0, t1) -> OCPSolution:
+    def _solution(self, res, coef, pred, q0, ref, scale, norm, t0, t1) -> OCPSolution:
         ocp = self.ocp
         U, tval = self._pick(res, coef, scale)
         extracted = U is not None
@@ -343,7 +349,7 @@ class SOSRoute:
             cost = ocp.cost(q0, U, ref)
         status = SOS_STATUS_MAP[str(res.status)]
         cert = res.certificate
-        bound = float(res.bound) if res.success else None
+        bound = float(res.bound) * norm if res.success else None
         times = dict(res.times)
         times.update(coefficients=t1 - t0, route_total=time.perf_counter() - t0)
         extra = {
