@@ -11,8 +11,9 @@ divergence criterion fires) with the compiled parametric SDP.  Per step:
   and the wall time of the ``solve()`` call (so the overhead below is not understated);
 - ``overhead = 1 - sum(clarabel) / sum(step)`` (issue 6 target: <= 20%).
 
-It also records the KPIs of scenarios 1-3 beside the paper's PolyNMPC rows, and the
-size and solve time of one SDP against n_p and D (a state near the orbit, |u_i| <= 0.55).
+It also records the KPIs of scenarios 1-3 beside the paper's PolyNMPC rows, the size and
+solve time of one SDP against n_p and D (a state near the orbit, |u_i| <= 0.55), and
+the one-step error of the L2 Taylor model (``expansion = "l2"``) against the Lie map.
 """
 
 from __future__ import annotations
@@ -28,7 +29,13 @@ import numpy as np
 import experiments
 import models
 from experiments import provenance
-from polyopt.control import ControlContext, PolyNMPC, PolyNMPCSettings
+from polyopt.control import (
+    ControlContext,
+    PolyNMPC,
+    PolyNMPCSettings,
+    circular_prediction_map,
+    polynomial_prediction_map,
+)
 
 #: (label, scenario, overrides of controllers.polynmpc)
 CONFIGS = (
@@ -91,6 +98,29 @@ def run(label: str, scenario: str, overrides: dict) -> dict:
     return out
 
 
+def model_error() -> dict:
+    """One-step error of the L2 Taylor model (degree d, Lie order 3) against the exact
+    order-3 Lie map: 40 reference states over one revolution, u uniform in [-0.55, 0.55]^3,
+    and the start of scenario 3 (0.033 from the Moon in x) with u = 0."""
+    pr = models.preset("paper")
+    ref = models.Reference(models.exosystem(pr))
+    exact = circular_prediction_map(pr, 0.1, "lie", 3)
+    rng = np.random.default_rng(0)
+    X = ref.state(np.linspace(0, 2 * np.pi / pr.Omega, 40))
+    U = rng.uniform(-0.55, 0.55, (40, 3))
+    s3 = experiments.load_scenario("scenario3").q0()
+    out = {}
+    for d in (2, 3, 4, 5, 6):
+        m = polynomial_prediction_map(pr, 0.1, d, 3)
+        e = [np.abs(m(x, u) - exact(x, u)).max() for x, u in zip(X, U)]
+        out[d] = {"terms": int(m.exponents.shape[0]), "orbit_max": float(np.max(e)),
+                  "orbit_median": float(np.median(e)),
+                  "scenario3_start": float(np.abs(m(s3, np.zeros(3)) - exact(s3, np.zeros(3))).max())}
+        print(f"d={d}  terms {out[d]['terms']:4d}  orbit max {out[d]['orbit_max']:.2e}  median "
+              f"{out[d]['orbit_median']:.2e}  scenario-3 start {out[d]['scenario3_start']:.2e}")
+    return out
+
+
 def sdp_sizes() -> dict:
     """Median of 3 solves of one SDP per (n_p, D): PSD blocks, Clarabel and route times."""
     pr = models.preset("paper")
@@ -122,7 +152,7 @@ def main() -> None:
     runs = {label: run(label, sc, ov) for label, sc, ov in CONFIGS
             if not args.only or args.only in label}
     doc = {"machine": machine(), "runs": runs, "sdp_sizes": {} if args.only else sdp_sizes(),
-           "provenance": provenance()}
+           "model_error": {} if args.only else model_error(), "provenance": provenance()}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(experiments.json_safe(doc), indent=1) + "\n")
 

@@ -267,8 +267,12 @@ class SOSRoute:
     def solve(self, q0, ref, center=None) -> OCPSolution:
         """Solve the truncated OCP from q0 globally; never raises for a solver failure."""
         t0 = time.perf_counter()
-        coef, pred = self.objective(q0, ref, center)
+        with np.errstate(all="ignore"):
+            coef, pred = self.objective(q0, ref, center)
         t1 = time.perf_counter()
+        if not np.all(np.isfinite(coef)):
+            return self._failed(pred, q0, ref, t0, "non-finite cost coefficients (the "
+                                "prediction overflowed); nothing was solved")
         scale = self._solve_scale(coef)
         vscale = np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
         # without constraints: divide by the cost of U = 0 (see the class notes)
@@ -277,6 +281,19 @@ class SOSRoute:
         self.problem.update(values)
         res = self.problem.solve()
         return self._solution(res, coef, pred, q0, ref, scale, norm, t0, t1)
+
+    def _failed(self, pred, q0, ref, t0, message: str) -> OCPSolution:
+        """A "numerical_error" solution at the (clipped) centre, without a bound."""
+        U = self.ocp.clip(pred.center)
+        with np.errstate(all="ignore"):
+            X, cost = self.ocp.rollout(q0, U), self.ocp.cost(q0, U, ref)
+        extra = {"certified": False, "extracted": False, "truncated_cost": float("nan"),
+                 "gap": float("nan"), "sos_status": "not_solved", "times": {
+                     "route_total": time.perf_counter() - t0, "coefficients": time.perf_counter() - t0},
+                 "D": self.settings.D, "order": self.settings.relaxation_order,
+                 "rebuilds": self.rebuilds, "prediction": pred}
+        return OCPSolution("numerical_error", U, X, float(cost), message, 0, 0,
+                           time.perf_counter() - t0, f"sos-{self.settings.solver}", None, extra)
 
     def _quadratic(self, coef):
         """(g, H) of the degree <= 2 part of the cost: c_0 + g.U + U'HU / 2."""

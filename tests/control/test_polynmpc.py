@@ -99,3 +99,18 @@ def test_short_closed_loop_sos_and_nlp_routes_agree():
         assert runs[route].status == "ok" and runs[route].sim.steps == 10
     assert all(i["certified"] for i in runs["sos"].sim.infos)
     assert np.abs(runs["sos"].sim.piece_u - runs["nlp"].sim.piece_u).max() <= 1e-3
+
+
+def test_truncation_about_the_previous_solution():
+    # center = "previous": from the second step on the prediction is truncated about the
+    # shifted previous solution; the step still equals the NLP route's local optimum on
+    # the same OCP to the truncation error (measured <= 2e-7 here), and it is certified
+    ctrl = _controller(center="previous")
+    ref = models.Reference(models.exosystem(PAPER))
+    q = ref.state(0.0) + np.array([2e-3, -1e-3, 1e-3, 0, 2e-3, 0])
+    for k in range(3):
+        plan = ctrl(0.1 * k, q)
+        assert plan.info["certified"] and plan.info["fallback"] is None
+        nlp = solve_nlp(ctrl.ocp, q, ctrl.references(0.1 * k))
+        np.testing.assert_allclose(plan.pieces[0][1], nlp.U[0], atol=1e-5)
+        q = ctrl.ocp.map(q, plan.pieces[0][1])  # the prediction model as the plant

@@ -77,3 +77,17 @@ def test_jets_equal_the_symbolic_horizon():
         U = 0.3 * rng.standard_normal(9)
         mine = TruncatedPrediction.build(ocp, al, q0)(U).ravel()
         np.testing.assert_allclose(mine, coeffs(U, q0), rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_polynomial_model_is_the_taylor_polynomial_of_the_lie_map(d):
+    # the Lie map of order p of the degree-d Taylor field, truncated exactly to degree d
+    # (symbolic.polynomial_map), is the degree-d Taylor polynomial about (L2, 0) of the
+    # exact order-p Lie map: their difference at (L2 + e w, e v) is O(e^(d+1))
+    poly, lie = polynomial_prediction_map(P, DELTA, d, 3), _map("lie")
+    rng = np.random.default_rng(d)
+    w, v = rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 3)
+    L2 = np.array([models.l2_of(P), 0, 0, 0, 0, 0])
+    sizes = np.geomspace(0.05, 0.005, 5)
+    err = [np.abs(poly(L2 + e * w, e * v) - lie(L2 + e * w, e * v)).max() for e in sizes]
+    assert np.polyfit(np.log(sizes), np.log(err), 1)[0] == pytest.approx(d + 1, abs=0.15)

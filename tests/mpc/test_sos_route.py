@@ -158,3 +158,11 @@ def test_default_model_bound_is_below_its_truncated_cost_at_the_local_optimum():
         nlp = solve_nlp(ocp, q, ref)
         assert sol.lower_bound <= float(route.algebra.high.evaluate(coef, nlp.U.ravel())) + 1e-7
         assert sol.extra["times"]["solver"] > 0
+
+
+def test_a_non_finite_prediction_is_a_status_not_an_exception():
+    # a state that overflows the prediction: the route reports "numerical_error", no bound
+    ocp = TrackingOCP(_linear_map(np.eye(1), np.eye(1)), 2, np.eye(1), np.eye(1), lb=-1, ub=1)
+    sol = SOSRoute(ocp, SOSRouteSettings(D=1)).solve(np.array([np.inf]), np.zeros((2, 1)))
+    assert sol.status == "numerical_error" and sol.lower_bound is None and not sol.success
+    assert not sol.extra["certified"] and "non-finite" in sol.message
