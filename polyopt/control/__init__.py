@@ -37,4 +37,9 @@ from ._polynmpc import (
     polynmpc_ocp as polynmpc_ocp,
     polynomial_prediction_map as polynomial_prediction_map,
 )
-from ._rti import RTIMPC as RTIMPC, RTIMPCSettings as RTIMPCSettings, rti_prediction as rti_prediction
+from ._rti import (
+    RTIMPC as RTIMPC,
+    RTIMPCSettings as RTIMPCSettings,
+    compiled_planner as compiled_planner,
+    rti_prediction as rti_prediction,
+)

@@ -34,14 +34,14 @@ import numpy as np
 import models
 from polyopt.errors import SettingsError
 from polyopt.mpc import (CallableMap, NLPSettings, RealTimeIteration, RTISettings, TrackingOCP,
-                         build_c_kernel, c_compiler, solve_nlp)
+                         build_c_kernel, build_mr_plan_kernel, c_compiler, solve_nlp)
 
 from ._context import ControlContext
-from ._mr import MRPlanner, MRRegulationSettings
+from ._mr import MRPlanner, MRRegulationSettings, Plan
 from ._mrmpc import DEFAULT_Q, DEFAULT_R, circular_prediction_map
 from ._protocol import ControlPlan
 
-__all__ = ["RTIMPCSettings", "RTIMPC", "rti_prediction"]
+__all__ = ["RTIMPCSettings", "RTIMPC", "rti_prediction", "compiled_planner"]
 
 _CHOICES = {"reference": ("planner", "orbit"), "plan_from": ("predicted", "measured"),
             "prediction": ("lie", "rk4"), "route": ("auto", "c", "numpy"),
@@ -95,15 +95,18 @@ class RTIMPCSettings:
         is the shifted last iterate, when there is one).
     converged_starts : tuple of {"rti", "previous", "zero", "planner"}
         The same for the other steps of ``iteration = "converged"`` and the first
-        ``init_steps``.  Default "rti": Gauss-Newton continued from this sample's
-        RTI step, i.e. the local solution RTI approximates.  The shifted previous
-        solution ("previous") is a poor start here: rolled out from the measured
-        state over n_p = 30 steps of the unstable dynamics near L2 its cost is
-        1e4-1e7 times the optimum, and Gauss-Newton from it can stop in a poor
-        local minimum (benchmarks/RESULTS.md, RTI MPC).
+        ``init_steps``.  "rti" is Gauss-Newton continued from this sample's RTI
+        step (the local solution RTI approximates); "previous" the shifted
+        previous solution.  Neither alone is reliable at n_p = 30: rolled out from
+        the measured state over 3 time units of the unstable dynamics near L2,
+        the shifted solution costs 1e4-1e7 times the optimum and Gauss-Newton can
+        stop in a poor local minimum, while near the Moon (scenario 3) the RTI
+        step can leave the basin of the better one (benchmarks/RESULTS.md, RTI MPC).
     init_steps : int
-        Samples from the start that are solved to convergence (RTI takes over
-        after them; 1: only the first).
+        Samples from the start solved to convergence before RTI takes over.
+        Default 2: in scenario 3 the problem at the first RTI sample is far from
+        the solution of the first (a start-up transient 0.1 from the Moon), and
+        RTI from k = 1 ends 30 times costlier than the converged NMPC.
     nlp_max_iter, nlp_tol
         Settings of those solves (``solve_nlp`` "gn").
     fallback : {"previous", "planner", "zero"}
@@ -129,12 +132,12 @@ class RTIMPCSettings:
     tentative_solve: bool = True
     iteration: str = "rti"
     starts: tuple = ("previous", "zero", "planner")
-    converged_starts: tuple = ("rti",)
+    converged_starts: tuple = ("rti", "previous")
     nlp_max_iter: int = 300
     nlp_tol: float = 1e-10
     fallback: str = "previous"
     reinitialise: bool = True
-    init_steps: int = 1
+    init_steps: int = 2
     planner: MRRegulationSettings = field(default_factory=MRRegulationSettings)
 
     def __post_init__(self) -> None:
@@ -194,6 +197,25 @@ def rti_prediction(context: ControlContext, s: RTIMPCSettings):
                        description=f"{m.description} (C)"), kernel, "c"
 
 
+def compiled_planner(planner: MRPlanner):
+    """``plan(t, q, n) -> Plan`` of the MR planner in generated C, or None for a "local" A_d.
+
+    The same design model and feedback as ``MRPlanner.plan`` (tests: equal to 1e-15).
+    """
+    if callable(planner.A_d):
+        return None
+    m, exo = planner.model, planner.model.exo
+    k = build_mr_plan_kernel(m.design.f_delta.source, m.design.g_delta.source, m.f.source)
+    consts = {"delta_bar": m.delta_bar, "T_xi": exo.T_xi, "E_half": m.E_half, "E_full": m.E_full,
+              "Pi": exo.Pi, "q_star": exo.q_star, "A_d": planner.A_d, "eccentric": m.eccentric}
+
+    def plan(t: float, q: np.ndarray, n_steps: int) -> Plan:
+        states, controls = k.plan(q, exo.omega(t), n_steps, **consts)
+        return Plan(t, m.delta_bar, states, controls)
+
+    return plan
+
+
 class RTIMPC:
     """RTI MPC (see the module docstring), one control per delta_bar."""
 
@@ -209,6 +231,8 @@ class RTIMPC:
         self.orbit = models.Reference(context.exo)
         bound = context.u_max
         m, kernel, self.route = rti_prediction(context, s)
+        fast = compiled_planner(self.planner) if self.route == "c" else None
+        self._plan_fn = fast or self.planner.plan
         self.ocp = TrackingOCP(m, self.n_p, np.diag(s.q_weight), np.diag(s.r_weight),
                                lb=None if math.isinf(bound) else -bound,
                                ub=None if math.isinf(bound) else bound, name="rti-mpc")
@@ -231,7 +255,7 @@ class RTIMPC:
         if self.settings.reference == "orbit":
             return self.orbit.state(t + self._steps), None, 0.0
         if k % 2 == 0 or self._plan is None:
-            self._plan = self.planner.plan(t, q_plan, self.n_hat_p + 1)
+            self._plan = self._plan_fn(t, q_plan, self.n_hat_p + 1)
         ref, pu = self._plan.window(t, self.n_p)
         return ref, pu, time.perf_counter() - t0
 
@@ -352,7 +376,7 @@ class RTIMPC:
             u = u if prev is None else prev
         elif fb == "planner" and np.all(np.isfinite(q)):
             if pu is None:
-                pu = self.planner.plan(t, q, self.n_hat_p + 1).window(t, self.n_p)[1]
+                pu = self._plan_fn(t, q, self.n_hat_p + 1).window(t, self.n_p)[1]
             u = pu[0]
         return np.clip(np.nan_to_num(u), self.ocp.lb, self.ocp.ub)
 

@@ -159,6 +159,7 @@ class RealTimeIteration:
         self.route = "c" if self.kernel is not None else "numpy"
         N, nx, nu = ocp.n_p, ocp.n_x, ocp.n_u
         self._W = np.ascontiguousarray(ocp.C.T @ ocp.Q @ ocp.C)
+        self._lb, self._ub = np.ascontiguousarray(ocp.lb), np.ascontiguousarray(ocp.ub)
         self._lbt, self._ubt = np.tile(ocp.lb, N), np.tile(ocp.ub, N)
         cls = DAQPWorkspace if s.qp_solver == "daqp" else OSQPCold
         self.qp = cls(N * nu, nu, s.qp_max_iter, s.qp_warm_start)
@@ -168,13 +169,18 @@ class RealTimeIteration:
         self._pending = None
 
     def _buffers(self, N, nx, nu) -> None:
-        nc = nx + N * nu
         self._F, self._A, self._B = np.zeros((N, nx)), np.zeros((N, nx, nx)), np.zeros((N, nx, nu))
-        self._G, self._L = np.zeros((N + 1, nx, nc)), np.zeros((N + 1, nx, nc))
+        self._P = np.zeros((N + 1, nx, nx))
         self._H, self._g, self._Mx = np.zeros((N * nu, N * nu)), np.zeros(N * nu), np.zeros((N * nu, nx))
         self._ref = np.zeros((N, self.ocp.C.shape[0]))
         self._cost = np.zeros(1)
         self._consts = [np.ascontiguousarray(x) for x in (self.ocp.C, self.ocp.Q, self.ocp.R)]
+
+    def qp_data(self) -> dict:
+        """The prepared QP: ``H, g, Mx`` and the bounds ``lb, ub`` on dU (copies)."""
+        U = self.U.ravel()
+        return {"H": self._H.copy(), "g": self._g.copy(), "Mx": self._Mx.copy(),
+                "lb": self._lbt - U, "ub": self._ubt - U, "s0": self.S[0].copy()}
 
     @property
     def reference(self) -> np.ndarray:
@@ -241,8 +247,8 @@ class RealTimeIteration:
         ocp = self.ocp
         if self.kernel is not None:
             C, Q, R = self._consts
-            arrays = (self._A, self._B, self._F, S, U, self._ref, C, Q, R, self._W, self._G,
-                      self._L, self._H, self._g, self._Mx, self._cost)
+            arrays = (self._A, self._B, self._F, S, U, self._ref, C, Q, R, self._W, self._P,
+                      self._H, self._g, self._Mx, self._cost)
             self.kernel.lib.rti_condense(ocp.n_p, C.shape[0], *[a.ctypes.data for a in arrays])
             return float(self._cost[0])
         self._H, self._g, self._Mx, cost = condense(self._A, self._B, self._F, S, U, self._ref,
@@ -274,15 +280,17 @@ class RealTimeIteration:
         dx0, ok = self._pending
         self._pending = None
         N, nu = self.ocp.n_p, self.ocp.n_u
-        dU = self.qp.solution() if ok else np.zeros(N * nu)
-        Un = self.U + dU.reshape(N, nu)
-        Un = np.clip(Un, self.ocp.lb, self.ocp.ub)  # DAQP's feasibility tolerance
+        dU = np.ascontiguousarray(self.qp.solution() if ok else np.zeros(N * nu))
         if self.kernel is not None:
-            X = np.empty_like(self.S)
-            self.kernel.lib.rti_nodes(N, *[a.ctypes.data for a in (
-                self._A, self._B, self._F, self.S, np.ascontiguousarray(dU), dx0, X)])
-        else:
-            X = nodes(self._A, self._B, self._F, self.S, dU, dx0)
+            X, Un = np.empty_like(self.S), np.empty_like(self.U)
+            S1, U1 = np.empty_like(self.S), np.empty_like(self.U)
+            self.kernel.lib.rti_shift(N, int(self.settings.shooting == "single"), *[
+                a.ctypes.data for a in (self._A, self._B, self._F, self.S, self.U, dU, dx0,
+                                        self._lb, self._ub, X, Un, S1, U1)])
+            self.S, self.U = S1, U1
+            return X, Un
+        Un = np.clip(self.U + dU.reshape(N, nu), self.ocp.lb, self.ocp.ub)  # DAQP's tolerance
+        X = nodes(self._A, self._B, self._F, self.S, dU, dx0)
         if self.settings.shooting == "single":  # the model's prediction of the next measurement
             X[1] = self.ocp.map(X[0], Un[0])
         self.S = np.ascontiguousarray(np.vstack([X[1:], X[-1:]]))

@@ -27,7 +27,7 @@ from polyopt.errors import SettingsError, SolverError
 
 from ._rti_kernel import KERNEL_C
 
-__all__ = ["python_to_c", "build_c_kernel", "CKernel", "c_compiler"]
+__all__ = ["python_to_c", "build_c_kernel", "compile_library", "CKernel", "c_compiler"]
 
 _C_FLAGS = ("-O3", "-march=native", "-fPIC", "-shared", "-std=c99", "-fno-math-errno")
 _BIN = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
@@ -189,10 +189,52 @@ def _set_signatures(lib: ctypes.CDLL) -> None:
     lib.rti_linearise.restype = None
     lib.rti_rollout.argtypes = [i, p, p, p, p, p, p]
     lib.rti_rollout.restype = None
-    lib.rti_condense.argtypes = [i, i] + [p] * 16
+    lib.rti_condense.argtypes = [i, i] + [p] * 15
     lib.rti_condense.restype = None
     lib.rti_nodes.argtypes = [i, p, p, p, p, p, p, p]
     lib.rti_nodes.restype = None
+    lib.rti_shift.argtypes = [i, i] + [p] * 13
+    lib.rti_shift.restype = None
+
+
+def compile_library(code: str, *, cache: bool = True) -> tuple[Path, float]:
+    """Compile C source into a shared library in the disk cache; (path, compile seconds).
+
+    The cache key hashes the source, the flags, the compiler's version and this CPU.
+
+    Raises
+    ------
+    SettingsError
+        If there is no C compiler.
+    SolverError
+        If the compiler fails (its own message is kept).
+    """
+    import time
+
+    cc = c_compiler()
+    if cc is None:
+        raise SettingsError("`route` 'c' needs a C compiler (set $CC), none was found; "
+                            "use route 'numpy'.")
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False).stdout
+    key = hashlib.sha256("|".join([code, *_C_FLAGS, cc, version, _machine_tag()]).encode()
+                         ).hexdigest()[:32]
+    root = _cache_root()
+    path = root / f"rti_{key}.so"
+    if cache and path.exists():
+        return path, 0.0
+    t0 = time.perf_counter()
+    root.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=root) as tmp:
+        src = Path(tmp) / "kernel.c"
+        src.write_text(code)
+        out = Path(tmp) / "kernel.so"
+        res = subprocess.run([cc, *_C_FLAGS, str(src), "-o", str(out), "-lm"],
+                             capture_output=True, text=True, check=False)
+        if res.returncode != 0:
+            raise SolverError("compiling generated C failed", status=str(res.returncode),
+                              solver_message=res.stderr[-2000:])
+        os.replace(out, path)  # atomic: concurrent builders never see a partial file
+    return path, time.perf_counter() - t0
 
 
 def build_c_kernel(source: str, n_x: int, n_u: int, *, function: str = "value_and_jacobian",
@@ -216,10 +258,7 @@ def build_c_kernel(source: str, n_x: int, n_u: int, *, function: str = "value_an
     SolverError
         If the compiler fails (its own message is kept).
     """
-    import time
-
-    cc = c_compiler()
-    if cc is None:
+    if c_compiler() is None:
         raise SettingsError("`route` 'c' needs a C compiler (set $CC), none was found; "
                             "use route 'numpy'.")
     body, n_in, n_out = python_to_c(source, function, "map_vj")
@@ -229,26 +268,7 @@ def build_c_kernel(source: str, n_x: int, n_u: int, *, function: str = "value_an
             f"{n_x * (1 + n_x + n_u)} values (F and [dF/dq dF/du]), got {n_in} and {n_out}.")
     code = (f"#define NX {n_x}\n#define NU {n_u}\n#include <math.h>\n#include <string.h>\n"
             + body + KERNEL_C)
-    version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False).stdout
-    key = hashlib.sha256("|".join([code, *_C_FLAGS, cc, version, _machine_tag()]).encode()
-                         ).hexdigest()[:32]
-    root = _cache_root()
-    path = root / f"rti_{key}.so"
-    t0 = time.perf_counter()
-    compile_s = 0.0
-    if not (cache and path.exists()):
-        root.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=root) as tmp:
-            src = Path(tmp) / "kernel.c"
-            src.write_text(code)
-            out = Path(tmp) / "kernel.so"
-            res = subprocess.run([cc, *_C_FLAGS, str(src), "-o", str(out), "-lm"],
-                                 capture_output=True, text=True, check=False)
-            if res.returncode != 0:
-                raise SolverError("compiling the RTI kernel failed", status=str(res.returncode),
-                                  solver_message=res.stderr[-2000:])
-            os.replace(out, path)  # atomic: concurrent builders never see a partial file
-        compile_s = time.perf_counter() - t0
+    path, compile_s = compile_library(code, cache=cache)
     lib = ctypes.CDLL(str(path))
     _set_signatures(lib)
     return CKernel(n_x, n_u, path, lib, compile_s)

@@ -10,6 +10,9 @@ double *o)`` (F then the row-major [dF/dq dF/du]) are defined in front of it by
 KERNEL_C = r"""
 #define NJ (NX + NU)
 
+void rti_nodes(int N, const double *A, const double *B, const double *F, const double *S,
+               const double *dU, const double *dx0, double *X);
+
 /* F_i, A_i, B_i at the nodes (S_i, U_i), i = 0..N-1 */
 void rti_linearise(int N, const double *S, const double *U, double *F, double *A, double *B)
 {
@@ -38,51 +41,34 @@ void rti_rollout(int N, const double *s0, const double *U, double *S, double *F,
     }
 }
 
-/* Condensing.  G[i] (NX x NC) = d z_i / d(dx0, dU), only the first NX + i NU columns
-   are used; Lam[i] the adjoint sensitivities (same layout); z the linear free response.
-   Outputs H (N NU x N NU, full), g (N NU) at dU = 0, dx0 = 0, Mx (N NU x NX), and
-   cost[0] = sum ||e_i||^2_Q + ||u_i||^2_R of the linear free response. */
+/* Condensing (the recursions of _rti_condense.py in their Riccati form).  With the
+   linear free response z (z_0 = s_0, z_{i+1} = F_i + A_i (z_i - s_i)), e_i = C z_i - r_i,
+   P_N = W, P_i = W + A_i^T P_{i+1} A_i, lam_N = C^T Q e_N, lam_i = C^T Q e_i + A_i^T lam_{i+1}:
+     g_j = B_j^T lam_{j+1} + R u_j,
+     H_jm = Z_j^(m+1) B_m (m <= j), Mx_j = Z_j^(0), with Z_j^(j+1) = B_j^T P_{j+1},
+     Z_j^(m) = Z_j^(m+1) A_m.
+   P is a workspace of (N + 1) NX NX doubles.  Outputs H (N NU x N NU, full), g, Mx (N NU x NX)
+   and cost[0] = sum ||e_i||^2_Q + ||u_i||^2_R. */
 void rti_condense(int N, int NY, const double *restrict A, const double *restrict B,
                   const double *restrict F, const double *restrict S, const double *restrict Ub,
                   const double *restrict Ref, const double *restrict Cm,
                   const double *restrict Qm, const double *restrict Rm, const double *restrict W,
-                  double *restrict G, double *restrict Lam, double *restrict H,
-                  double *restrict g, double *restrict Mx, double *restrict cost)
+                  double *restrict P, double *restrict H, double *restrict g,
+                  double *restrict Mx, double *restrict cost)
 {
+    const int NV = N * NU;
+    double Z[(N + 1) * NX], e[NY > 0 ? NY : 1], ce[NX], lam[NX], lamn[NX], T[NX * NX];
     double J = 0.0;
-    const int NC = NX + N * NU, NV = N * NU;
-    double e[NY > 0 ? NY : 1], ce[NX], lam[NX], lamn[NX];
-    /* forward: G[0] = [I 0], z_0 = s_0 */
-    for (int r = 0; r < NX; r++)
-        for (int c = 0; c < NX; c++) G[r * NC + c] = (r == c);
-    double Z[(N + 1) * NX];
     memcpy(Z, S, NX * sizeof(double));
     for (int i = 0; i < N; i++) {
-        const double *Ai = A + i * NX * NX, *Bi = B + i * NX * NU;
-        const double *Gi = G + i * NX * NC;
-        double *Gn = G + (i + 1) * NX * NC;
-        const int w = NX + i * NU;
-        for (int r = 0; r < NX; r++) {
-            double *gr = Gn + r * NC;
-            for (int c = 0; c < w; c++) gr[c] = 0.0;
-            for (int k = 0; k < NX; k++) {
-                const double a = Ai[r * NX + k];
-                const double *gk = Gi + k * NC;
-                for (int c = 0; c < w; c++) gr[c] += a * gk[c];
-            }
-            for (int c = 0; c < NU; c++) gr[w + c] = Bi[r * NU + c];
-        }
+        const double *Ai = A + i * NX * NX;
         for (int r = 0; r < NX; r++) {
             double s = F[i * NX + r];
             for (int k = 0; k < NX; k++) s += Ai[r * NX + k] * (Z[i * NX + k] - S[i * NX + k]);
             Z[(i + 1) * NX + r] = s;
         }
     }
-    /* backward: Lam[N] = W G[N]; Lam[i] = W G[i] + A_i^T Lam[i+1]; lam likewise with C^T Q e_i */
     for (int i = N; i >= 1; i--) {
-        const int w = NX + i * NU;
-        const double *Gi = G + i * NX * NC;
-        double *Li = Lam + i * NX * NC;
         for (int r = 0; r < NY; r++) {
             double s = -Ref[(i - 1) * NY + r];
             for (int k = 0; k < NX; k++) s += Cm[r * NX + k] * Z[i * NX + k];
@@ -99,66 +85,102 @@ void rti_condense(int N, int NY, const double *restrict A, const double *restric
         }
         for (int a = 0; a < NY; a++)
             for (int b = 0; b < NY; b++) J += e[a] * Qm[a * NY + b] * e[b];
-        for (int r = 0; r < NX; r++) {
-            double *lr = Li + r * NC;
-            for (int c = 0; c < w; c++) lr[c] = 0.0;
-            for (int k = 0; k < NX; k++) {
-                const double wk = W[r * NX + k];
-                if (wk != 0.0) {
-                    const double *gk = Gi + k * NC;
-                    for (int c = 0; c < w; c++) lr[c] += wk * gk[c];
+        double *Pi = P + i * NX * NX;
+        if (i == N) {
+            memcpy(Pi, W, NX * NX * sizeof(double));
+            memcpy(lam, ce, NX * sizeof(double));
+        } else {
+            const double *Ai = A + i * NX * NX, *Pn = P + (i + 1) * NX * NX;
+            for (int r = 0; r < NX; r++)          /* T = P_{i+1} A_i */
+                for (int c = 0; c < NX; c++) {
+                    double s = 0.0;
+                    for (int k = 0; k < NX; k++) s += Pn[r * NX + k] * Ai[k * NX + c];
+                    T[r * NX + c] = s;
                 }
-            }
-        }
-        if (i < N) {
-            const double *Ai = A + i * NX * NX;
-            const double *Ln = Lam + (i + 1) * NX * NC;
-            for (int k = 0; k < NX; k++) {
-                const double *lk = Ln + k * NC;
-                for (int r = 0; r < NX; r++) {
-                    const double a = Ai[k * NX + r];
-                    double *lr = Li + r * NC;
-                    for (int c = 0; c < w; c++) lr[c] += a * lk[c];
+            for (int r = 0; r < NX; r++)          /* P_i = W + A_i^T T */
+                for (int c = 0; c < NX; c++) {
+                    double s = W[r * NX + c];
+                    for (int k = 0; k < NX; k++) s += Ai[k * NX + r] * T[k * NX + c];
+                    Pi[r * NX + c] = s;
                 }
-            }
             for (int r = 0; r < NX; r++) {
                 double s = ce[r];
                 for (int k = 0; k < NX; k++) s += Ai[k * NX + r] * lamn[k];
                 lam[r] = s;
             }
-        } else {
-            for (int r = 0; r < NX; r++) lam[r] = ce[r];
         }
-        /* row block j = i - 1: B_j^T Lam[i] and B_j^T lam_i */
         const int j = i - 1;
         const double *Bj = B + j * NX * NU;
-        const int wj = NX + (j + 1) * NU;
         for (int a = 0; a < NU; a++) {
-            double row[NC];
-            for (int c = 0; c < wj; c++) row[c] = 0.0;
-            double gs = 0.0;
-            for (int k = 0; k < NX; k++) {
-                const double b = Bj[k * NU + a];
-                const double *lk = Li + k * NC;
-                for (int c = 0; c < wj; c++) row[c] += b * lk[c];
-                gs += b * lam[k];
-            }
+            double s = 0.0;
+            for (int k = 0; k < NX; k++) s += Bj[k * NU + a] * lam[k];
             for (int c = 0; c < NU; c++) {
-                gs += Rm[a * NU + c] * Ub[j * NU + c];
+                s += Rm[a * NU + c] * Ub[j * NU + c];
                 J += Ub[j * NU + a] * Rm[a * NU + c] * Ub[j * NU + c];
             }
-            g[j * NU + a] = gs;
-            for (int c = 0; c < NX; c++) Mx[(j * NU + a) * NX + c] = row[c];
-            for (int c = 0; c < (j + 1) * NU; c++) {
-                H[(j * NU + a) * NV + c] = row[NX + c];
-                H[c * NV + j * NU + a] = row[NX + c];
-            }
+            g[j * NU + a] = s;
         }
-        for (int a = 0; a < NU; a++)
-            for (int c = 0; c < NU; c++) H[(j * NU + a) * NV + j * NU + c] += Rm[a * NU + c];
         memcpy(lamn, lam, NX * sizeof(double));
     }
+    for (int j = 0; j < N; j++) {
+        const double *Bj = B + j * NX * NU, *Pn = P + (j + 1) * NX * NX;
+        double Zj[NU * NX], Zn[NU * NX];
+        for (int a = 0; a < NU; a++)               /* Z = B_j^T P_{j+1} */
+            for (int c = 0; c < NX; c++) {
+                double s = 0.0;
+                for (int k = 0; k < NX; k++) s += Bj[k * NU + a] * Pn[k * NX + c];
+                Zj[a * NX + c] = s;
+            }
+        for (int m = j; m >= 0; m--) {
+            const double *Bm = B + m * NX * NU, *Am = A + m * NX * NX;
+            for (int a = 0; a < NU; a++)
+                for (int c = 0; c < NU; c++) {
+                    double s = 0.0;
+                    for (int k = 0; k < NX; k++) s += Zj[a * NX + k] * Bm[k * NU + c];
+                    H[(j * NU + a) * NV + m * NU + c] = s;
+                    H[(m * NU + c) * NV + j * NU + a] = s;
+                }
+            for (int a = 0; a < NU; a++)           /* Z <- Z A_m */
+                for (int c = 0; c < NX; c++) {
+                    double s = 0.0;
+                    for (int k = 0; k < NX; k++) s += Zj[a * NX + k] * Am[k * NX + c];
+                    Zn[a * NX + c] = s;
+                }
+            memcpy(Zj, Zn, sizeof(Zj));
+        }
+        for (int a = 0; a < NU; a++) {
+            for (int c = 0; c < NX; c++) Mx[(j * NU + a) * NX + c] = Zj[a * NX + c];
+            for (int c = 0; c < NU; c++) H[(j * NU + a) * NV + j * NU + c] += Rm[a * NU + c];
+        }
+    }
     cost[0] = J;
+}
+
+/* After the QP: X_0 = S_0 + dx0, X_{i+1} = F_i + A_i (X_i - S_i) + B_i dU_i (the linear step),
+   Un = clip(U + dU, lb, ub); with single shooting X_1 = F(X_0, Un_0) (the model's prediction).
+   The shifted iterate: Snew = [X_1 .. X_N, X_N], Unew = [Un_1 .. Un_{N-1}, Un_{N-1}]. */
+void rti_shift(int N, int single, const double *A, const double *B, const double *F,
+               const double *S, const double *U, const double *dU, const double *dx0,
+               const double *lb, const double *ub, double *X, double *Un, double *Snew,
+               double *Unew)
+{
+    rti_nodes(N, A, B, F, S, dU, dx0, X);
+    for (int i = 0; i < N * NU; i++) {
+        double v = U[i] + dU[i];
+        const int c = i % NU;
+        Un[i] = v < lb[c] ? lb[c] : (v > ub[c] ? ub[c] : v);
+    }
+    if (single) {
+        double a[NJ], o[NX * (1 + NJ)];
+        memcpy(a, X, NX * sizeof(double));
+        memcpy(a + NX, Un, NU * sizeof(double));
+        map_vj(a, o);
+        memcpy(X + NX, o, NX * sizeof(double));
+    }
+    memcpy(Snew, X + NX, N * NX * sizeof(double));
+    memcpy(Snew + N * NX, X + N * NX, NX * sizeof(double));
+    memcpy(Unew, Un + NU, (N - 1) * NU * sizeof(double));
+    memcpy(Unew + (N - 1) * NU, Un + (N - 1) * NU, NU * sizeof(double));
 }
 
 /* New nodes after a QP step: X_0 = S_0 + dx0, X_{i+1} = F_i + A_i (X_i - S_i) + B_i dU_i */

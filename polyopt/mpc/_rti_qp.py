@@ -28,6 +28,8 @@ import scipy.linalg as sla
 
 __all__ = ["DAQPWorkspace", "OSQPCold", "QP_SOLVERS", "daqp_status"]
 
+_POTRF, _TRTRI = sla.lapack.dpotrf, sla.lapack.dtrtri
+
 QP_SOLVERS = ("daqp", "osqp")
 _BIG = 1e30  # DAQP's infinity
 
@@ -70,6 +72,7 @@ class DAQPWorkspace:
         self._ready = False
         self._max_iter = int(max_iter)
         self._I = np.eye(n)
+        self._zero_sense = np.zeros(n, dtype=np.intc)
         self._lam = None
         self._w = np.zeros(n)
         self.prepare_status = "optimal"
@@ -77,33 +80,33 @@ class DAQPWorkspace:
 
     def prepare(self, H, g, Mx, lb, ub) -> str:
         """Factorise H and hand DAQP the least-distance problem; returns a status."""
-        try:
-            R = sla.cholesky(H, lower=False, check_finite=True)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            self.prepare_status = "numerical_error"
-            self._prep_message = f"Cholesky of the condensed Hessian failed: {exc}"
+        if not np.all(np.isfinite(H)):
+            self.invalidate("numerical_error", "non-finite condensed Hessian")
             return self.prepare_status
-        Ri, info = sla.lapack.dtrtri(R, lower=0)
+        R, info = _POTRF(H, lower=0)
         if info != 0:
-            self.prepare_status = "numerical_error"
-            self._prep_message = f"LAPACK dtrtri info {info}"
+            self.invalidate("numerical_error", f"Cholesky of the condensed Hessian failed: LAPACK "
+                            f"dpotrf info {info} (leading minor {info} is not positive definite)")
             return self.prepare_status
-        self._Ri = np.ascontiguousarray(Ri)
-        self._Ri0 = self._Ri[: self.n_u]
-        RiT = self._Ri.T
+        Ri, info = _TRTRI(R, lower=0)
+        if info != 0:
+            self.invalidate("numerical_error", f"LAPACK dtrtri info {info}")
+            return self.prepare_status
+        self._Ri = Ri
+        self._Ri0 = Ri[: self.n_u]
+        RiT = Ri.T
         self._f0 = RiT @ g            # R^{-T} g (R^{-1} is upper triangular)
         self._P = RiT @ Mx
-        bu = np.minimum(np.asarray(ub, float), _BIG)
-        bl = np.maximum(np.asarray(lb, float), -_BIG)
+        bu = np.minimum(ub, _BIG)
+        bl = np.maximum(lb, -_BIG)
         if not self._ready:
-            self._model.setup(self._I, self._f0, self._Ri, bu, bl)
+            self._model.setup(self._I, self._f0, Ri, bu, bl)
             self._model.settings = {"iter_limit": self._max_iter}
             self._ready = True
         else:
-            sense = self._shifted_sense() if self.warm else np.zeros(self.n, dtype=np.intc)
-            self._model.update(A=self._Ri, f=self._f0, bupper=bu, blower=bl, sense=sense)
-        self.prepare_status = "optimal"
-        self._prep_message = ""
+            sense = self._shifted_sense() if self.warm else self._zero_sense
+            self._model.update(A=Ri, f=self._f0, bupper=bu, blower=bl, sense=sense)
+        self.prepare_status, self._prep_message = "optimal", ""
         return self.prepare_status
 
     def invalidate(self, status: str, message: str) -> None:
@@ -111,13 +114,12 @@ class DAQPWorkspace:
         self.prepare_status, self._prep_message = status, message
 
     def _shifted_sense(self) -> np.ndarray:
-        s = np.zeros(self.n, dtype=np.intc)
+        """DAQP's sense flags from the last multipliers, shifted by one stage."""
         if self._lam is None:
-            return s
+            return self._zero_sense
         lam = np.concatenate([self._lam[self.n_u:], self._lam[-self.n_u:]])
-        s[lam > 0] = 1       # DAQP_ACTIVE (upper)
-        s[lam < 0] = 3       # DAQP_ACTIVE + DAQP_LOWER
-        return s
+        # DAQP_ACTIVE = 1 (upper bound active), + DAQP_LOWER = 2 (lower bound active)
+        return ((lam > 0) + 3 * (lam < 0)).astype(np.intc)
 
     def solve(self, dx0: np.ndarray):
         """Feedback: (status, message, iterations, du_0) for the measured deviation dx0."""

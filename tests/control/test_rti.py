@@ -1,0 +1,168 @@
+"""RTI MPC (issue 7): against the converged NMPC, phases, routes, bad input, failures."""
+
+import numpy as np
+import pytest
+
+import experiments
+import models
+from polyopt.control import (ControlContext, MRPlanner, MRRegulationSettings, RTIMPC,
+                             RTIMPCSettings, build_controller, compiled_planner)
+from polyopt.errors import SettingsError
+from polyopt.mpc import c_compiler
+
+needs_cc = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
+PHASES = ("feedback_s", "qp_s", "prep_s", "linearise_s", "condense_s", "qp_prepare_s", "plan_s",
+          "iterations", "tentative_iterations", "step_s")
+
+
+def _run(scenario, steps, *sets):
+    s = experiments.load_scenario(scenario, [f"horizon={steps * 0.1}", *sets], controller="rti-mpc")
+    return experiments.run_scenario(s)
+
+
+def closed_loop_cost(r) -> float:
+    """J = sum_k ||q_k - q_ref(t_k)||^2_Q + ||u_k||^2_R (quasi-halo reference, OCP weights)."""
+    cs = r.scenario.controller_settings
+    Q, R = np.diag(cs.q_weight), np.diag(cs.r_weight)
+    n = r.sim.steps
+    e, u = r.sim.q[:n] - r.sim.ref[:n], r.sim.piece_u[:n]
+    return float(np.einsum("ij,jk,ik->", e, Q, e) + np.einsum("ij,jk,ik->", u, R, u))
+
+
+@pytest.mark.parametrize("scenario, steps", [("scenario1", 10), ("scenario3", 10)])
+def test_rti_matches_the_converged_nmpc(scenario, steps):
+    # Issue 7 acceptance (short run; the full 100-step figures are in benchmarks/RESULTS.md):
+    # the RTI closed loop within 0.1% of the fully converged NMPC on the same OCP (n_p = 30,
+    # MR planner references, same start-up), in the closed-loop cost J above.
+    rti = _run(scenario, steps)
+    conv = _run(scenario, steps, "controllers.rti-mpc.iteration=converged")
+    assert rti.status == conv.status == "ok"
+    modes = [i["mode"] for i in rti.sim.infos]
+    assert modes[:2] == ["init", "converged"] and set(modes[2:]) == {"rti"}
+    assert not any(i["fallback"] for i in rti.sim.infos + conv.sim.infos)
+    J_rti, J_conv = closed_loop_cost(rti), closed_loop_cost(conv)
+    assert abs(J_rti - J_conv) <= 1e-3 * J_conv, (J_rti, J_conv)
+
+
+def test_phases_are_timed_and_the_cli_takes_n_hat_p():
+    from polyopt.cli import main
+
+    assert main(["run", "scenario1", "--controller", "rti-mpc", "--set",
+                 "controllers.rti-mpc.n_hat_p=15", "--set", "horizon=0.5", "--no-save",
+                 "--quiet"]) == 0
+    r = _run("scenario2", 5, "controllers.rti-mpc.n_hat_p=15")
+    assert r.status == "ok"
+    rti = [i for i in r.sim.infos if i["mode"] == "rti"]
+    assert len(rti) == 3
+    for info in rti:
+        assert all(k in info for k in PHASES), sorted(info)
+        assert 0 < info["qp_s"] <= info["feedback_s"] < info["step_s"]
+        assert info["status"] == "optimal" and info["iterations"] >= 0
+
+
+@needs_cc
+def test_numpy_route_gives_the_c_route_controls():
+    # Same expressions, same recursions (the C condensing is the Riccati form of the NumPy
+    # one): the closed loops agree to rounding over a few steps (1e-9 on u of order 0.1).
+    a = _run("scenario1", 5, "controllers.rti-mpc.n_p=10")
+    b = _run("scenario1", 5, "controllers.rti-mpc.n_p=10", 'controllers.rti-mpc.route="numpy"')
+    assert a.sim.infos[-1]["route"] == "c" and b.sim.infos[-1]["route"] == "numpy"
+    np.testing.assert_allclose(a.sim.piece_u, b.sim.piece_u, atol=1e-9)
+
+
+@needs_cc
+@pytest.mark.parametrize("eccentric", [True, False])
+def test_compiled_planner_equals_the_mr_planner(eccentric):
+    # The C loop against MRPlanner.plan (NumPy): the same operations, equal to rounding.
+    pr = models.preset("paper")
+    p = MRPlanner(ControlContext(pr, 0.1), MRRegulationSettings(eccentric_design=eccentric))
+    exo = models.exosystem(pr)
+    q = exo.pi(exo.omega(0.7)) + np.array([0.01, -0.02, 0.01, 0.0, 0.02, -0.01])
+    a, b = p.plan(0.7, q, 16), compiled_planner(p)(0.7, q, 16)
+    np.testing.assert_allclose(b.states, a.states, atol=1e-14)
+    np.testing.assert_allclose(b.controls, a.controls, atol=1e-13)
+    local = MRPlanner(ControlContext(pr, 0.1), MRRegulationSettings(A_d="local"))
+    assert compiled_planner(local) is None
+
+
+def test_references_orbit_and_measured_planning():
+    pr = models.preset("paper")
+    ctx = ControlContext(pr, 0.1)
+    q0 = np.array([models.l2_of(pr), 0, 0, 0, 0, 0])
+    c = RTIMPC(ctx, RTIMPCSettings(n_p=6, reference="orbit"))
+    c.reset(0.0, q0)
+    c(0.0, q0)
+    orbit = models.Reference(models.exosystem(pr))
+    np.testing.assert_allclose(c.rti.reference, orbit.state(0.1 + 0.1 * np.arange(1, 7)))
+    m = RTIMPC(ctx, RTIMPCSettings(n_p=6, plan_from="measured", init_steps=1))
+    m.reset(0.0, q0)
+    infos = [m(0.1 * k, q0).info for k in range(4)]
+    assert [i.get("prep_at_sample") for i in infos[1:]] == [False, True, False]
+    planned = m.planner.plan(0.2, q0, m.n_hat_p + 1).window(0.2, 6)[0]
+    np.testing.assert_allclose(m._plan.window(0.2, 6)[0], planned, atol=1e-12)
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"n_p": 0}, "n_p"),
+    ({"n_hat_p": 0}, "n_hat_p"),
+    ({"n_p": 30, "n_hat_p": 10}, "2 n_hat_p"),
+    ({"r_weight": (0.0, 1.0, 1.0)}, "r_weight"),
+    ({"q_weight": (1.0,) * 5}, "q_weight"),
+    ({"reference": "halo"}, "reference"),
+    ({"iteration": "sqp"}, "iteration"),
+    ({"fallback": "pray"}, "fallback"),
+    ({"converged_starts": ("warm",)}, "converged_starts"),
+    ({"starts": ("rti",)}, "starts"),
+    ({"qp_solver": "qpoases"}, "qp_solver"),
+    ({"init_steps": 0}, "init_steps"),
+])
+def test_bad_settings(kw, needle):
+    with pytest.raises(SettingsError, match=needle):
+        RTIMPCSettings(**kw)
+
+
+def test_infeasible_box_and_route_errors():
+    pr = models.preset("paper")
+    with pytest.raises(SettingsError, match="lb <= ub"):
+        RTIMPC(ControlContext(pr, 0.1, u_max=-0.5), RTIMPCSettings(n_p=4))
+    with pytest.raises(SettingsError, match="prediction"):
+        RTIMPC(ControlContext(pr, 0.1), RTIMPCSettings(n_p=4, prediction="rk4", route="c"))
+
+
+def test_qp_failure_mid_run_uses_the_fallback_and_reinitialises():
+    # DAQP limited to one active-set iteration: at the first sample where the shifted
+    # active set does not fit (scenario 3, the box |u| <= 0.55 is active early) the
+    # feedback QP stops with "iteration_limit"; the documented fallback (u_0 of the shifted
+    # previous solution) is applied, clipped, and the next step re-initialises.
+    r = _run("scenario3", 8, "controllers.rti-mpc.qp_max_iter=1",
+             "controllers.rti-mpc.tentative_solve=false")
+    assert r.status == "ok"
+    infos = r.sim.infos
+    bad = [k for k, i in enumerate(infos) if i["status"] == "iteration_limit"]
+    assert bad, [i["status"] for i in infos]
+    k = bad[0]
+    assert infos[k]["fallback"] == "previous" and infos[k]["mode"] == "rti"
+    assert np.all(np.abs(r.sim.piece_u[k]) <= 0.55 + 1e-12)
+    assert infos[k + 1]["mode"] == "init"
+
+
+def test_non_finite_state_is_a_status_then_recovery():
+    pr = models.preset("paper")
+    c = RTIMPC(ControlContext(pr, 0.1), RTIMPCSettings(n_p=6, fallback="zero", init_steps=1))
+    q = np.array([models.l2_of(pr), 0, 0, 0, 0, 0])
+    c.reset(0.0, q)
+    c(0.0, q)
+    c(0.1, q)
+    plan = c(0.2, np.full(6, np.nan))
+    assert plan.info["status"] == "numerical_error" and plan.info["fallback"] == "zero"
+    np.testing.assert_array_equal(plan.pieces[0][1], np.zeros(3))
+    after = c(0.3, q).info
+    assert after["mode"] == "init" and after["status"] == "optimal"
+    assert c(0.4, q).info["mode"] == "rti"
+
+
+def test_registry_builds_rti_mpc():
+    s = experiments.load_scenario("scenario1", ["controllers.rti-mpc.n_hat_p=20"],
+                                  controller="rti-mpc")
+    c = build_controller("rti-mpc", experiments.build_context(s), s.controller_settings)
+    assert isinstance(c, RTIMPC) and c.n_p == 40 and c.ocp.n_p == 40
