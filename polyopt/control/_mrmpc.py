@@ -60,7 +60,11 @@ class MRMPCSettings:
     prediction : {"lie", "rk4"}
         The circular prediction map: the Lie series of order ``lie_order`` or RK4.
     lie_order : int
-        Order of the Lie map (or RK4 sub-steps for "rk4").
+        Order of the Lie map (or RK4 sub-steps for "rk4").  Default 4: its local error
+        at delta_bar = 0.1 is 7.6e-6 against 6.0e-5 for order 3 (a converged RK4
+        reference), for about 1.8x the Jacobian time.  Scenario 3 is sensitive to it:
+        with order 3 the run from the authors' -0.1 injection hits the Moon at t = 7.6,
+        while six injections within 0.01 of it all complete.
     solver, max_iter, tol : NLP settings.
     starts : tuple of {"previous", "zero", "planner"}
         Initial guesses (the shifted previous solution, zero controls, the planner's
@@ -69,7 +73,9 @@ class MRMPCSettings:
         order and the first optimal solution whose cost is at most ``accept_ratio``
         times the previous step's is taken.  Near the Moon the OCP has poor local
         minima: on the first step of scenario 3 Gauss-Newton from the planner's
-        controls stops at a cost of 61.9, from zero at 0.22 (tests/control/test_mrmpc.py).
+        controls and from zero stop at costs that differ by more than 100x (61.9 and
+        0.22 with the order-3 map, the other way round with order 4;
+        tests/control/test_mrmpc.py).
     accept_ratio : float
         See ``starts``.
     fallback : {"planner", "previous", "zero"}
@@ -82,7 +88,7 @@ class MRMPCSettings:
     q_weight: tuple = DEFAULT_Q
     r_weight: tuple = DEFAULT_R
     prediction: str = "lie"
-    lie_order: int = 3
+    lie_order: int = 4
     solver: str = "gn"
     max_iter: int = 100
     tol: float = 1e-10

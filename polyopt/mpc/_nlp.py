@@ -142,8 +142,10 @@ def solve_nlp(ocp: TrackingOCP, q0, ref, U0=None, settings: NLPSettings | None =
                                bounds=list(zip(np.tile(ocp.lb, ocp.n_p), np.tile(ocp.ub, ocp.n_p))),
                                options={"maxiter": s.max_iter, "ftol": s.tol * 1e-3,
                                         "gtol": s.tol * 1e-3, "maxcor": 30})
-                status = "optimal" if res.success else (
-                    "iteration_limit" if res.status == 1 else "error")
+                # status 2 is scipy's "ABNORMAL" line-search stop: no decrease found,
+                # usually at the optimum to rounding; not a verified convergence
+                status = "optimal" if res.success else {
+                    1: "iteration_limit", 2: "optimal_inaccurate"}.get(res.status, "error")
                 x, it, nfev, msg = res.x, res.nit, res.nfev, str(res.message)
             if not np.all(np.isfinite(rj(x)[0])):
                 raise FloatingPointError("non-finite residual")

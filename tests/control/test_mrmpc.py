@@ -51,21 +51,24 @@ def test_gauss_newton_matches_an_independent_solver():
         ref, _ = c.planner.plan(t, q, c.settings.n_hat_p + 1).window(t, c.ocp.n_p)
         a = solve_nlp(c.ocp, q, ref, None, NLPSettings(solver="gn"))
         b = solve_nlp(c.ocp, q, ref, None, NLPSettings(solver="lbfgsb", max_iter=20000, tol=1e-12))
-        assert a.status == b.status == "optimal"
+        assert a.status == "optimal" and b.success
         assert a.cost == pytest.approx(b.cost, rel=1e-6)
 
 
-def test_poor_local_minimum_near_the_moon_is_avoided():
+@pytest.mark.parametrize("order", [3, 4])
+def test_poor_local_minimum_near_the_moon_is_avoided(order):
     # First step of scenario 3 (0.033 from the Moon): Gauss-Newton from the planner's
-    # controls stops at a KKT point of cost ~62, from zero at ~0.22; with both starts
-    # the controller applies the better one.
+    # controls and from zero stop at KKT points whose costs differ by more than 100x
+    # (order 3: 61.9 vs 0.22; order 4: the other way round); the controller applies
+    # the better one.
     s = experiments.load_scenario("scenario3", controller="mr-mpc")
-    c = MRMPC(experiments.build_context(s), MRMPCSettings(starts=("planner", "zero")))
+    c = MRMPC(experiments.build_context(s), MRMPCSettings(starts=("planner", "zero"),
+                                                          lie_order=order))
     c.reset(0.0, s.q0())
     info = c(0.0, s.q0()).info
-    costs = {k: v[1] for k, v in info["starts"].items()}
-    assert costs["planner"] > 100 * costs["zero"]
-    assert info["cost"] == min(costs.values())
+    costs = sorted(v[1] for v in info["starts"].values())
+    assert costs[1] > 100 * costs[0]
+    assert info["cost"] == costs[0]
 
 
 def test_forced_iteration_limit_uses_the_fallback():
