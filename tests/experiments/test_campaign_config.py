@@ -155,12 +155,14 @@ def test_missing_base_scenario(tmp_path):
         campaign_from_mapping({"name": "t", "base": "nope", "grid": {"delta_bar": [0.1]}})
 
 
-def test_worked_example_plans_400_valid_runs():
+def test_worked_example_plans_200_draws_per_controller():
     plan = plan_campaign(load_campaign("campaign_scenario3_injection"))
-    assert len(plan) == plan.points == 400
+    controllers = plan.campaign.grid["controller"]
+    assert {"regulation", "mr-mpc"} <= set(controllers)
+    assert len(plan) == plan.points == 200 * len(controllers)
     mags = [math.hypot(*r.scenario.initial_state.offset[:3]) for r in plan.runs]
     assert 0.0 <= min(mags) and max(mags) < 0.15
-    assert {r.scenario.controller for r in plan.runs} == {"regulation", "fl"}
+    assert {r.scenario.controller for r in plan.runs} == set(controllers)
     assert all(r.scenario.srp and r.scenario.u_max == 0.55 for r in plan.runs)
     assert experiments.default_store(plan.campaign).name == "scenario3-injection-mc"
 
