@@ -20,8 +20,10 @@ A campaign TOML holds::
 
 Swept keys are the dotted keys of ``apply_overrides`` (``delta_bar``,
 ``u_max``, ``model.k``, ``srp_amplitude``, ``controllers.NAME.SETTING``, ...)
-plus the derived ``injection.*`` keys.  Nothing here runs anything: the
-validation of every run happens in :func:`plan_campaign`.
+plus the derived ``injection.*`` keys.  The runs are the grid's Cartesian
+product times the draws 0..samples-1, and draw i is the same at every grid point,
+so the comparison across controllers (or delta_bar values) is paired.  Nothing
+here runs anything: the validation of every run happens in :func:`plan_campaign`.
 """
 
 from __future__ import annotations
