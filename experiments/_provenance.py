@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import os
 import platform
@@ -13,7 +14,17 @@ __all__ = ["provenance", "package_versions", "git_commit", "machine"]
 _PACKAGES = ("polyopt", "numpy", "scipy", "sympy", "cvxpy", "clarabel", "scs", "daqp", "matplotlib")
 
 
+@functools.lru_cache(maxsize=1)
+def _package_versions() -> tuple:
+    return tuple(_versions().items())
+
+
 def package_versions() -> dict[str, str]:
+    """Versions of Python and the packages a result depends on (read once per process)."""
+    return dict(_package_versions())
+
+
+def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for name in _PACKAGES:
         try:
@@ -24,7 +35,19 @@ def package_versions() -> dict[str, str]:
 
 
 def git_commit() -> dict[str, str | bool]:
-    """HEAD of the repository holding this package, and whether the tree is dirty."""
+    """HEAD of the repository holding this package, and whether the tree is dirty.
+
+    Read once per process (two ``git`` calls cost ~30 ms, a fifth of a short run).
+    """
+    return dict(_git_commit())
+
+
+@functools.lru_cache(maxsize=1)
+def _git_commit() -> tuple:
+    return tuple(_read_git().items())
+
+
+def _read_git() -> dict[str, str | bool]:
     root = Path(__file__).resolve().parent.parent
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
