@@ -1,17 +1,23 @@
 """RTI MPC: per-sample times (Table 4), phase targets, OSQP cold side by side, RTI vs converged.
 
-Usage: python benchmarks/bench_rti.py [--steps 100] [--compare-steps 100] [--skip-compare]
-                                      [--out benchmarks/results/rti.json]
+Usage: python benchmarks/bench_rti.py [--steps 100] [--repeats 5] [--compare-steps 100]
+                                      [--skip-compare] [--out benchmarks/results/rti.json]
 
 1. Scenarios 1-3 (paper preset) under rti-mpc (MR planner references, Lie map of order 3,
-   C route, DAQP) at n_p = 30 and 40, ``--steps`` samples each.  Per sample: the feedback
-   QP (DAQP solve at the measurement), the feedback phase, the QP work of the preparation
-   (Cholesky, least-distance update, tentative solve), linearisation, condensing, planning
-   and the whole step.  "QP time" (the Table 4 figure) is the QP work of one sample:
-   preparation QP work + feedback QP, i.e. what qpOASES does with a new Hessian in ACADO's
-   RTI.  In the same run every feedback QP is solved again, cold, by OSQP.
-2. The numpy (no-compiler) route on scenario 1, n_p = 30, for its per-phase times.
-3. Closed-loop cost of RTI against the fully converged NMPC on the same OCP
+   C route, DAQP) at n_p = 30 and 40.  One closed-loop run records the measured states;
+   the controller is then replayed on them ``--repeats`` times (deterministic: the same
+   controls every time) and each sample's phase times are the median over the replays, so
+   that a noisy neighbour on the shared machine inflates single samples only.  Per sample:
+   the feedback QP (DAQP at the measurement), the feedback phase (RealTimeIteration.feedback)
+   and the latency (measurement in, control out, the whole controller), the QP work of the
+   preparation (Cholesky, inverse factor, least-distance update, tentative solve),
+   linearisation, condensing, planning, and the full step (preparation + feedback).
+   "QP time" (the Table 4 figure) is the QP work of one sample: the preparation's QP work
+   + the feedback QP, i.e. what qpOASES does with a new Hessian in ACADO's RTI.
+2. The same QPs (recorded in a further replay) solved cold by OSQP, and by DAQP on the
+   original (dense-Hessian) form, side by side.
+3. The numpy (no-compiler) route on scenario 1, n_p = 30, for its phase times.
+4. Closed-loop cost of RTI against the fully converged NMPC on the same OCP
    (``iteration = "converged"``) on scenarios 1 and 3 at n_p = 30:
    J = sum_k ||q_k - q_ref(t_k)||^2_Q + ||u_k||^2_R over the run, with q_ref the quasi-halo
    reference state and Q, R the OCP's weights.
@@ -30,10 +36,15 @@ from pathlib import Path
 import numpy as np
 
 import experiments
+import models
 from experiments import provenance
+from polyopt.control import build_controller
 from polyopt.mpc import OSQPCold, c_compiler
+from polyopt.sim import simulate
 
 PAPER_US = {"scenario1": 187, "scenario2": 191, "scenario3": 220}
+PHASES = ("qp_s", "feedback_s", "latency_s", "qp_prepare_s", "linearise_s", "condense_s",
+          "plan_s", "prep_s", "step_s", "iterations", "tentative_iterations")
 
 
 def machine() -> dict:
@@ -44,42 +55,15 @@ def machine() -> dict:
         info["cpu"], info["logical_cpus"] = names[0], len(names)
     except OSError:
         pass
-    import daqp  # noqa: F401
-    import osqp
     import scipy
+    from importlib.metadata import version
 
-    info.update(numpy=np.__version__, scipy=scipy.__version__, osqp=osqp.__version__,
-                daqp=_version("daqp"), load_avg=os.getloadavg())
+    info.update(numpy=np.__version__, scipy=scipy.__version__, osqp=version("osqp"),
+                daqp=version("daqp"), load_avg_start=os.getloadavg())
     cc = c_compiler()
     if cc:
         info["cc"] = subprocess.run([cc, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
     return info
-
-
-def _version(name: str) -> str:
-    from importlib.metadata import version
-
-    return version(name)
-
-
-def _osqp_side_by_side(ctrl, log: list) -> None:
-    """Wrap the feedback: the same QP solved cold by OSQP right after DAQP."""
-    rti = ctrl.rti
-    feedback = rti.feedback
-
-    def both(q):
-        data = rti.qp_data()
-        fb = feedback(q)
-        o = OSQPCold(data["H"].shape[0], 3)
-        o.prepare(data["H"], data["g"], data["Mx"], data["lb"], data["ub"])
-        status, _, it, _ = o.solve(np.asarray(q, float) - data["s0"])
-        if fb.success:
-            gap = float(np.abs(o.solution() - rti.qp.solution()).max())
-            log.append({"osqp_s": o.last_solve_s, "osqp_status": status, "osqp_iterations": it,
-                        "max_abs_diff": gap})
-        return fb
-
-    rti.feedback = both
 
 
 def _stats(v) -> dict:
@@ -91,46 +75,138 @@ def _stats(v) -> dict:
             "p95_us": float(np.percentile(us, 95)), "n": int(v.size)}
 
 
-def timing_run(scenario: str, n_p: int, steps: int, route: str = "auto", osqp: bool = True) -> dict:
-    s = experiments.load_scenario(scenario, [f"horizon={steps * 0.1}", f"controllers.rti-mpc.n_p={n_p}",
-                                             f"controllers.rti-mpc.route={route!r}".replace("'", '"')],
-                                  controller="rti-mpc")
-    from polyopt.control import build_controller
-    from polyopt.sim import simulate
-    import models
+def _scenario(scenario: str, n_p: int, steps: int, route: str = "auto"):
+    return experiments.load_scenario(scenario, [f"horizon={steps * 0.1}", f"controllers.rti-mpc.n_p={n_p}",
+                                                f'controllers.rti-mpc.route="{route}"'],
+                                     controller="rti-mpc")
 
+
+def _replay(s, t, q, feedback_hook=None):
+    """The controller on recorded measurements (no plant): infos and controls."""
     ctrl = build_controller("rti-mpc", experiments.build_context(s), s.controller_settings)
-    log: list = []
-    if osqp:
-        _osqp_side_by_side(ctrl, log)
+    if feedback_hook is not None:
+        feedback_hook(ctrl)
+    ctrl.reset(t[0], q[0])
+    plans = [ctrl(tk, qk) for tk, qk in zip(t, q)]
+    return [dict(p.info) for p in plans], np.array([p.pieces[0][1] for p in plans]), ctrl
+
+
+def _recorder(log: list):
+    def hook(ctrl):
+        rti, feedback = ctrl.rti, ctrl.rti.feedback
+
+        def both(q):
+            data = rti.qp_data()
+            fb = feedback(q)
+            if fb.success:
+                log.append({**data, "dx0": np.asarray(q, float) - data["s0"],
+                            "dU": rti.qp.solution().copy()})
+            return fb
+
+        rti.feedback = both
+    return hook
+
+
+def _gap(d, x) -> float:
+    """Objective of x above that of the RTI's DAQP solution, relative to |objective|."""
+    gg = d["g"] + d["Mx"] @ d["dx0"]
+
+    def obj(v):
+        return 0.5 * v @ d["H"] @ v + gg @ v
+
+    ref = obj(d["dU"])
+    return float((obj(np.asarray(x)) - ref) / max(abs(ref), 1e-300))
+
+
+def qp_side_by_side(log: list) -> dict:
+    """The recorded feedback QPs again: OSQP cold; DAQP on the dense-H form, warm and cold.
+
+    "daqp_dense_warm" is a persistent daqp.Model given H itself (DAQP factorises it):
+    its preparation (update of H, f, bounds + a tentative solve) and feedback are timed
+    like the RTI's least-distance workspace.
+    """
+    import daqp
+
+    keys = ("osqp", "osqp_gap", "osqp_status", "dense_cold", "dense_cold_gap",
+            "dense_warm_prep", "dense_warm_feedback")
+    res = {k: [] for k in keys}
+    model = None
+    for d in log:
+        n = d["H"].shape[0]
+        o = OSQPCold(n, 3)
+        o.prepare(d["H"], d["g"], d["Mx"], d["lb"], d["ub"])
+        status = o.solve(d["dx0"])[0]
+        res["osqp"].append(o.last_solve_s)
+        res["osqp_status"].append(status)
+        res["osqp_gap"].append(_gap(d, o.solution()))
+        bu, bl = np.minimum(d["ub"], 1e30), np.maximum(d["lb"], -1e30)
+        t0 = time.perf_counter()
+        x = daqp.solve(d["H"], d["g"] + d["Mx"] @ d["dx0"], np.zeros((0, n)), bu, bl)[0]
+        res["dense_cold"].append(time.perf_counter() - t0)
+        res["dense_cold_gap"].append(_gap(d, x))
+        t0 = time.perf_counter()
+        if model is None:
+            model = daqp.Model()
+            model.setup(d["H"], d["g"], np.zeros((0, n)), bu, bl)
+        else:
+            model.update(H=d["H"], f=d["g"], bupper=bu, blower=bl)
+        model.solve()
+        t1 = time.perf_counter()
+        model.update(f=d["g"] + d["Mx"] @ d["dx0"])
+        model.solve()
+        res["dense_warm_prep"].append(t1 - t0)
+        res["dense_warm_feedback"].append(time.perf_counter() - t1)
+    return {"osqp_cold": _stats(res["osqp"]), "daqp_dense_cold": _stats(res["dense_cold"]),
+            "daqp_dense_warm_prep": _stats(res["dense_warm_prep"]),
+            "daqp_dense_warm_feedback": _stats(res["dense_warm_feedback"]),
+            "osqp_max_rel_objective_gap": max(res["osqp_gap"]),
+            "daqp_dense_cold_max_rel_objective_gap": max(res["dense_cold_gap"]),
+            "osqp_not_optimal": sum(1 for x in res["osqp_status"] if x != "optimal"), "n": len(log)}
+
+
+def timing_run(scenario: str, n_p: int, steps: int, repeats: int, route: str = "auto",
+               side_by_side: bool = True) -> dict:
+    s = _scenario(scenario, n_p, steps, route)
+    ctrl = build_controller("rti-mpc", experiments.build_context(s), s.controller_settings)
     ref = models.Reference(models.exosystem(s.preset))
     sim = simulate(experiments.build_plant(s), ctrl, s.q0(), s.horizon, ref.state, s.loop)
-    rti = [i for i in sim.infos if i.get("mode") == "rti"]
+    t, q = sim.t[:sim.steps], sim.q[:sim.steps]
+    runs = []
+    for _ in range(repeats):
+        infos, u, _ = _replay(s, t, q)
+        if runs:
+            assert np.allclose(u, runs[0][1], atol=1e-12), "the replay is not deterministic"
+        runs.append((infos, u))
+    rti_k = [k for k, i in enumerate(runs[0][0]) if i.get("mode") == "rti"]
 
-    def col(key):
-        return [i.get(key) for i in rti]
+    def per_sample(key):
+        return [float(np.median([r[0][k].get(key, np.nan) for r in runs])) for k in rti_k]
 
-    prep_rti = [i.get("prep_s", np.nan) - i.get("plan_s", 0.0) for i in rti]
+    ph = {key: per_sample(key) for key in PHASES}
+    prep_rti = np.array(ph["prep_s"]) - np.array(ph["plan_s"])
     out = {
-        "status": sim.status, "steps": sim.steps, "rti_steps": len(rti), "route": ctrl.route,
+        "status": sim.status, "steps": sim.steps, "rti_steps": len(rti_k), "repeats": repeats,
+        "route": runs[0][0][-1].get("route"),
         "fallbacks": sum(1 for i in sim.infos if i.get("fallback")),
-        "feedback_qp": _stats(col("qp_s")), "feedback_phase": _stats(col("feedback_s")),
-        "prep_qp": _stats(col("qp_prepare_s")), "linearise": _stats(col("linearise_s")),
-        "condense": _stats(col("condense_s")), "plan": _stats(col("plan_s")),
-        "prep_rti": _stats(prep_rti),
-        "qp_time": _stats([a + b for a, b in zip(col("qp_prepare_s"), col("qp_s"))]),
-        "full_step_rti": _stats([a + b for a, b in zip(prep_rti, col("feedback_s"))]),
-        "full_step_with_plan": _stats([i["prep_s"] + i["feedback_s"] for i in rti]),
-        "controller_call": _stats(col("step_s")),
-        "qp_iterations_median": float(np.median(col("iterations"))),
-        "qp_iterations_max": int(np.max(col("iterations"))),
-        "tentative_iterations_median": float(np.median(col("tentative_iterations"))),
+        "max_abs_u_replay_vs_loop": float(np.abs(runs[0][1] - sim.piece_u[:sim.steps]).max()),
+        "feedback_qp": _stats(ph["qp_s"]), "feedback_phase": _stats(ph["feedback_s"]),
+        "latency": _stats(ph["latency_s"]), "prep_qp": _stats(ph["qp_prepare_s"]),
+        "linearise": _stats(ph["linearise_s"]), "condense": _stats(ph["condense_s"]),
+        "plan": _stats(ph["plan_s"]), "prep_rti": _stats(prep_rti),
+        "qp_time": _stats(np.array(ph["qp_prepare_s"]) + np.array(ph["qp_s"])),
+        "full_step_rti": _stats(prep_rti + np.array(ph["feedback_s"])),
+        "full_step_with_plan": _stats(np.array(ph["prep_s"]) + np.array(ph["feedback_s"])),
+        "controller_call": _stats(ph["step_s"]),
+        "qp_iterations_median": float(np.median(ph["iterations"])),
+        "qp_iterations_max": int(np.max(ph["iterations"])),
+        "tentative_iterations_median": float(np.median(ph["tentative_iterations"])),
+        "tentative_iterations_max": int(np.max(ph["tentative_iterations"])),
     }
-    if log:
-        out["osqp_cold"] = _stats([x["osqp_s"] for x in log])
-        out["osqp_max_abs_diff"] = float(max(x["max_abs_diff"] for x in log))
-        out["osqp_not_optimal"] = sum(1 for x in log if x["osqp_status"] != "optimal")
-        out["osqp_over_daqp_median"] = out["osqp_cold"]["median_us"] / out["feedback_qp"]["median_us"]
+    if side_by_side:
+        log: list = []
+        _replay(s, t, q, _recorder(log))
+        out.update(qp_side_by_side(log))
+        out["osqp_over_daqp_feedback_median"] = out["osqp_cold"]["median_us"] / out["feedback_qp"]["median_us"]
     return out
 
 
@@ -144,7 +220,10 @@ def closed_loop_cost(scenario: str, extra: list[str]) -> dict:
     e = r.sim.q[:n] - r.sim.ref[:n]
     u = r.sim.piece_u[:n]
     stage = np.einsum("ij,jk,ik->i", e, Q, e) + np.einsum("ij,jk,ik->i", u, R, u)
+    modes = [i.get("mode") for i in r.sim.infos]
+    k0 = modes.index("rti") if "rti" in modes else n
     return {"settings": extra, "status": r.status, "steps": n, "J": float(stage.sum()),
+            "first_rti_sample": k0, "J_from_first_rti": float(stage[k0:].sum()),
             "stage": stage.tolist(), "final_error": r.metrics["final_error"],
             "fallbacks": sum(1 for i in r.sim.infos if i.get("fallback")),
             "modes": {m: sum(1 for i in r.sim.infos if i.get("mode") == m)
@@ -152,15 +231,16 @@ def closed_loop_cost(scenario: str, extra: list[str]) -> dict:
             "wall_s": time.perf_counter() - t0}
 
 
+PURE = ["controllers.rti-mpc.init_steps=1", "controllers.rti-mpc.handover=0"]
+CONV = "controllers.rti-mpc.iteration=converged"
 COMPARISONS = {
-    "scenario1": {"rti": [], "converged": ["controllers.rti-mpc.iteration=converged"]},
+    "scenario1": {"rti": [], "rti_pure": PURE, "converged": [CONV]},
     "scenario3": {
-        "rti": [], "rti_init4": ["controllers.rti-mpc.init_steps=4"],
-        "converged": ["controllers.rti-mpc.iteration=converged"],
-        "converged_rti_previous": ["controllers.rti-mpc.iteration=converged",
-                                   'controllers.rti-mpc.converged_starts=["rti","previous"]'],
-        "converged_previous": ["controllers.rti-mpc.iteration=converged",
-                               'controllers.rti-mpc.converged_starts=["previous"]'],
+        "rti": [], "rti_pure": PURE,
+        "rti_init2": ["controllers.rti-mpc.handover=0"],
+        "converged": [CONV],
+        "converged_from_rti_only": [CONV, 'controllers.rti-mpc.converged_starts=["rti"]'],
+        "converged_from_previous_only": [CONV, 'controllers.rti-mpc.converged_starts=["previous"]'],
     },
 }
 
@@ -170,11 +250,16 @@ def comparison(steps: int) -> dict:
     for sc, runs in COMPARISONS.items():
         res = {name: closed_loop_cost(sc, [f"horizon={steps * 0.1}", *extra])
                for name, extra in runs.items()}
-        ref = res["converged"]["J"]
+        ref = res["converged"]
         for name, r in res.items():
-            r["rel_diff_vs_converged"] = (r["J"] - ref) / ref
-            print(f"{sc} {name:24s} J {r['J']:10.4f}  rel. to converged {r['rel_diff_vs_converged']:+.3e}"
-                  f"  fallbacks {r['fallbacks']}  {r['status']}")
+            r["rel_diff_vs_converged"] = (r["J"] - ref["J"]) / ref["J"]
+            k0 = res["rti"]["first_rti_sample"]  # the samples the default RTI did alone
+            tail = float(np.sum(ref["stage"][k0:]))
+            r["rel_diff_vs_converged_from_rti_handover"] = (float(np.sum(r["stage"][k0:])) - tail) / tail
+            print(f"{sc} {name:28s} J {r['J']:10.4f}  rel. to converged {r['rel_diff_vs_converged']:+.3e}"
+                  f" (from k={res['rti']['first_rti_sample']}: "
+                  f"{r['rel_diff_vs_converged_from_rti_handover']:+.3e})  first RTI sample "
+                  f"{r['first_rti_sample']}  fallbacks {r['fallbacks']}  {r['status']}", flush=True)
         out[sc] = res
     return out
 
@@ -182,6 +267,7 @@ def comparison(steps: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--compare-steps", type=int, default=100)
     ap.add_argument("--skip-compare", action="store_true")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "rti.json"))
@@ -189,16 +275,17 @@ def main() -> None:
     doc = {"machine": machine(), "paper_table4_us": PAPER_US, "table4": {}}
     for n_p in (30, 40):
         for sc in ("scenario1", "scenario2", "scenario3"):
-            r = timing_run(sc, n_p, args.steps)
+            r = timing_run(sc, n_p, args.steps, args.repeats)
             doc["table4"][f"{sc}/n_p={n_p}"] = r
-            print(f"{sc} n_p={n_p}: QP time mean {r['qp_time']['mean_us']:7.1f} p95 "
-                  f"{r['qp_time']['p95_us']:7.1f} us | feedback QP median "
-                  f"{r['feedback_qp']['median_us']:6.1f} | feedback {r['feedback_phase']['median_us']:6.1f}"
+            print(f"{sc} n_p={n_p}: QP time mean {r['qp_time']['mean_us']:6.1f} p95 "
+                  f"{r['qp_time']['p95_us']:6.1f} us | feedback QP median {r['feedback_qp']['median_us']:5.1f}"
+                  f" | feedback {r['feedback_phase']['median_us']:5.1f} latency {r['latency']['median_us']:5.1f}"
                   f" | full step {r['full_step_rti']['median_us']:6.1f} (with plan "
-                  f"{r['full_step_with_plan']['median_us']:7.1f}) | OSQP cold "
-                  f"{r['osqp_cold']['median_us']:7.1f} us  [{r['status']}]")
-    doc["numpy_route"] = timing_run("scenario1", 30, min(args.steps, 20), route="numpy", osqp=False)
-    print(f"numpy route: full step {doc['numpy_route']['full_step_rti']['median_us']:.0f} us")
+                  f"{r['full_step_with_plan']['median_us']:6.1f}) | OSQP cold "
+                  f"{r['osqp_cold']['median_us']:7.1f} us  [{r['status']}]", flush=True)
+    doc["numpy_route"] = timing_run("scenario1", 30, min(args.steps, 20), 1, route="numpy",
+                                    side_by_side=False)
+    print(f"numpy route: full step {doc['numpy_route']['full_step_rti']['median_us']:.0f} us", flush=True)
     if not args.skip_compare:
         doc["closed_loop"] = comparison(args.compare_steps)
     doc["machine"]["load_avg_end"] = os.getloadavg()

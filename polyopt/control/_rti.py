@@ -18,9 +18,17 @@ measured state, as MR MPC does, and the preparation of that sample is then done
 at the sample (``info["prep_at_sample"]``).
 
 The first step (and the step after a failure, if ``reinitialise``) solves the OCP
-to convergence with ``polyopt.mpc.solve_nlp`` from ``starts`` (lowest cost wins).
-``iteration = "converged"`` solves every step that way from the shifted previous
-solution: the fully converged NMPC that RTI is compared with.
+to convergence with ``polyopt.mpc.solve_nlp`` ("gn") from ``starts`` (lowest cost
+wins); the next ``init_steps - 1`` samples continue Gauss-Newton to convergence
+from their RTI step (and from ``converged_starts``).  ``iteration = "converged"``
+does that at every sample: the fully converged NMPC on the same OCP, with the
+same references, that RTI is compared with (``info["mode"]`` says which step was
+which).
+
+Failures are statuses (DESIGN.md): a QP or a converged solve that does not end
+"optimal"/"optimal_inaccurate", or a non-finite measurement, applies ``fallback``
+(clipped to the box) and records it in ``info["fallback"]``; the next sample then
+re-initialises (``reinitialise``).
 """
 
 from __future__ import annotations
@@ -102,11 +110,15 @@ class RTIMPCSettings:
         the shifted solution costs 1e4-1e7 times the optimum and Gauss-Newton can
         stop in a poor local minimum, while near the Moon (scenario 3) the RTI
         step can leave the basin of the better one (benchmarks/RESULTS.md, RTI MPC).
-    init_steps : int
-        Samples from the start solved to convergence before RTI takes over.
-        Default 2: in scenario 3 the problem at the first RTI sample is far from
-        the solution of the first (a start-up transient 0.1 from the Moon), and
-        RTI from k = 1 ends 30 times costlier than the converged NMPC.
+    init_steps, handover : int
+        Start-up: samples are solved to convergence (from the RTI step and
+        ``converged_starts``) until at least ``init_steps`` samples are done and,
+        in the last ``handover`` of them, every start converged and the one from
+        the RTI step reached the best cost (within 1e-6); then RTI takes over.  In scenario 3
+        (0.1 from the Moon, the box active) the references of the first plans move
+        the optimum by orders of magnitude and the RTI step lands in poor local
+        minima at first (RTI takes over at k = 9); RTI from k = 1 ends 30 times
+        costlier than the converged NMPC (benchmarks/RESULTS.md, RTI MPC).
     nlp_max_iter, nlp_tol
         Settings of those solves (``solve_nlp`` "gn").
     fallback : {"previous", "planner", "zero"}
@@ -138,6 +150,7 @@ class RTIMPCSettings:
     fallback: str = "previous"
     reinitialise: bool = True
     init_steps: int = 2
+    handover: int = 2
     planner: MRRegulationSettings = field(default_factory=MRRegulationSettings)
 
     def __post_init__(self) -> None:
@@ -163,6 +176,8 @@ class RTIMPCSettings:
                                     f"got {getattr(self, name)!r}.")
             object.__setattr__(self, name, starts)
         _opt_int(self.init_steps, "init_steps")
+        if isinstance(self.handover, bool) or not isinstance(self.handover, int) or self.handover < 0:
+            raise SettingsError(f"`handover` must be an integer >= 0, got {self.handover!r}.")
         if not isinstance(self.reinitialise, bool):
             raise SettingsError(f"`reinitialise` must be true or false, got {self.reinitialise!r}.")
         NLPSettings("gn", self.nlp_max_iter, self.nlp_tol)
@@ -247,6 +262,7 @@ class RTIMPC:
         self._init = True
         self._prepared = False
         self._U = None       # the shifted previous iterate
+        self._agree = 0      # consecutive start-up samples in which the RTI start was best
 
     # -- references -------------------------------------------------------------
     def _references(self, t: float, q_plan: np.ndarray | None, k: int):
@@ -261,7 +277,7 @@ class RTIMPC:
 
     # -- the step -----------------------------------------------------------------
     def __call__(self, t: float, q: np.ndarray) -> ControlPlan:
-        t0 = time.perf_counter()
+        t0 = self._t_call = time.perf_counter()
         q = np.asarray(q, dtype=float)
         k = self._k
         self._k += 1
@@ -322,16 +338,20 @@ class RTIMPC:
         fb = self.rti.feedback(q)
         ok, prev = fb.success, self.rti.U[0].copy()
         u = np.clip(fb.u, self.ocp.lb, self.ocp.ub) if ok else self._fallback_control(t, q, prev=prev)
-        info = {"status": fb.status, "qp_status": fb.status, "message": fb.message, "mode": "rti",
+        latency = time.perf_counter() - self._t_call  # measurement in, control out
+        info = {"latency_s": latency, "status": fb.status, "qp_status": fb.status,
+                "message": fb.message, "mode": "rti",
                 "iterations": fb.iterations, "qp_s": fb.qp_s, "feedback_s": fb.feedback_s,
                 "fallback": None if ok else self.settings.fallback, "route": self.route,
                 "prep_at_sample": bool(pre), "prep_at_sample_s": pre.get("prep_s", 0.0),
                 "plan_at_sample_s": pre.get("plan_s", 0.0)}
-        ref = self.rti.reference.copy()
+        ref, U_prev = self.rti.reference.copy(), self.rti.U.copy()
         _, Un = self.rti.shift()
         self._U = self.rti.U
-        if ok and (self.settings.iteration == "converged" or k < self.settings.init_steps):
-            u, ok, info = self._polish(t, q, ref, Un, prev, info)
+        st = self.settings
+        startup = k < st.init_steps or self._agree < st.handover
+        if ok and (st.iteration == "converged" or startup):
+            u, ok, info = self._polish(t, q, ref, {"rti": Un, "previous": U_prev}, prev, info)
         if not ok and self.settings.reinitialise:
             self._init, self._prepared = True, False
         else:
@@ -339,13 +359,21 @@ class RTIMPC:
             info.update(self._prepare(t + self.period, k + 1))
         return u, info
 
-    def _polish(self, t, q, ref, U_rti, prev, info):
-        """Gauss-Newton to convergence from the RTI step (and the other starts)."""
+    def _polish(self, t, q, ref, guesses, prev, info):
+        """Gauss-Newton to convergence from the RTI step and the other ``converged_starts``.
+
+        ``guesses``: "rti" (U + dU of this sample) and "previous" (the iterate the QP was
+        prepared at: the shifted previous solution).
+        """
         pu = self._plan.window(t, self.n_p)[1] if self._plan is not None else None
-        sol, tried = self._solve(q, ref, pu, self.settings.converged_starts, {"rti": U_rti})
+        sol, tried = self._solve(q, ref, pu, self.settings.converged_starts, guesses)
         if not (sol.success and np.all(np.isfinite(sol.U))):
             u, fail = self._fail(t, q, sol.status, sol.message, pu, prev, "converged")
             return u, False, {**info, **fail, "starts": tried}
+        best = sol.cost * (1 + 1e-6) + 1e-12
+        rti_best = ("rti" in tried and all(v[0] == "optimal" for v in tried.values())
+                    and tried["rti"][1] <= best)
+        self._agree = self._agree + 1 if rti_best else 0
         rti_u = info.pop("status"), info.pop("iterations")
         info = {**info, **self._accept(sol, q, "converged", tried), "rti_status": rti_u[0],
                 "rti_iterations": rti_u[1]}
@@ -383,6 +411,6 @@ class RTIMPC:
     def _fail(self, t, q, status, message, pu=None, prev=None, mode="init"):
         """Fallback control and the info of a failed step; the next step re-initialises."""
         u = self._fallback_control(t, q, pu, prev)
-        self._init, self._prepared = True, False
+        self._init, self._prepared, self._agree = True, False, 0
         return u, {"status": status, "qp_status": None, "message": message, "mode": mode,
                    "fallback": self.settings.fallback, "route": self.route}

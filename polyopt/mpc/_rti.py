@@ -215,7 +215,8 @@ class RealTimeIteration:
             self.qp.invalidate("numerical_error",
                                "non-finite linearisation (the nodes left the map's domain)")
             return {"linearise_s": t1 - t0, "condense_s": 0.0, "qp_prepare_s": 0.0,
-                    "tentative_iterations": 0, "status": "numerical_error", "cost": float("nan")}
+                    "tentative_iterations": 0, "status": "numerical_error",
+                    "prep_cost": float("nan")}
         cost = self._condense(S, U)
         t2 = time.perf_counter()
         status = self.qp.prepare(self._H, self._g, self._Mx, self._lbt - U.ravel(),
@@ -227,7 +228,7 @@ class RealTimeIteration:
                 decrease = -2.0 * self.qp.last_objective
         t3 = time.perf_counter()
         return {"linearise_s": t1 - t0, "condense_s": t2 - t1, "qp_prepare_s": t3 - t2,
-                "tentative_iterations": it, "status": status, "cost": cost,
+                "tentative_iterations": it, "status": status, "prep_cost": cost,
                 "predicted_decrease": decrease}
 
     def _linearise(self) -> None:

@@ -3,10 +3,12 @@
     min_dU  1/2 dU^T H dU + (g + Mx dx0)^T dU,   lb <= dU <= ub
 
 :class:`DAQPWorkspace` (default) keeps one ``daqp.Model`` alive over the run.
-DAQP turns a QP into a least-distance problem through the Cholesky factor of H,
-and re-factorising a dense H inside DAQP costs O(n^3) in plain loops (about 0.7
-ms at n = 90 here).  So the preparation hands DAQP the least-distance problem
-directly: with H = R^T R (LAPACK) and w = R dU,
+DAQP turns a QP into a least-distance problem through the Cholesky factor of H
+and its inverse, formed in plain loops; LAPACK does the same faster (at n = 90
+the preparation with a new H takes 128 us this way against 172 us inside DAQP,
+benchmarks/RESULTS.md), and its factor is the more accurate one on the condensed
+Hessians here (condition numbers up to 1e12).  So the preparation hands DAQP the
+least-distance problem directly: with H = R^T R and w = R dU,
 
     min 1/2 ||w||^2 + f^T w,   lb <= R^{-1} w <= ub,   f = R^{-T} (g + Mx dx0),
 
@@ -144,13 +146,14 @@ class DAQPWorkspace:
 class OSQPCold:
     """The same QP solved by OSQP from scratch at every sample (no warm start).
 
-    Tolerances eps_abs = eps_rel = 1e-7 with polishing, so that its solution agrees
-    with the active-set one to the accuracy the closed loop needs.
+    Tolerances eps_abs = eps_rel = 1e-8 (no polishing: OSQP's C code prints a line
+    whenever polishing finds no active set), so that its solution agrees with the
+    active-set one to about 1e-6.
     """
 
     name = "osqp"
 
-    def __init__(self, n: int, n_u: int, max_iter: int = 4000, warm: bool = False):
+    def __init__(self, n: int, n_u: int, max_iter: int = 20000, warm: bool = False):
         import scipy.sparse as sp
 
         self.n, self.n_u, self._max_iter = n, n_u, int(max_iter)
@@ -178,7 +181,7 @@ class OSQPCold:
         t0 = time.perf_counter()
         prob = osqp.OSQP()
         prob.setup(self._H, self._g + self._Mx @ dx0, self._A, self._lb, self._ub, verbose=False,
-                   eps_abs=1e-7, eps_rel=1e-7, polishing=True, max_iter=self._max_iter)
+                   eps_abs=1e-8, eps_rel=1e-8, polishing=False, max_iter=self._max_iter)
         res = prob.solve(raise_error=False)
         self.last_solve_s = time.perf_counter() - t0
         st = str(res.info.status).lower()

@@ -20,28 +20,36 @@ def _run(scenario, steps, *sets):
     return experiments.run_scenario(s)
 
 
-def closed_loop_cost(r) -> float:
-    """J = sum_k ||q_k - q_ref(t_k)||^2_Q + ||u_k||^2_R (quasi-halo reference, OCP weights)."""
+def closed_loop_cost(r, k0: int = 0) -> float:
+    """J = sum_{k >= k0} ||q_k - q_ref(t_k)||^2_Q + ||u_k||^2_R (quasi-halo reference, OCP weights)."""
     cs = r.scenario.controller_settings
     Q, R = np.diag(cs.q_weight), np.diag(cs.r_weight)
     n = r.sim.steps
-    e, u = r.sim.q[:n] - r.sim.ref[:n], r.sim.piece_u[:n]
+    e, u = r.sim.q[k0:n] - r.sim.ref[k0:n], r.sim.piece_u[k0:n]
     return float(np.einsum("ij,jk,ik->", e, Q, e) + np.einsum("ij,jk,ik->", u, R, u))
 
 
-@pytest.mark.parametrize("scenario, steps", [("scenario1", 10), ("scenario3", 10)])
+@pytest.mark.parametrize("scenario, steps", [
+    ("scenario1", 10),
+    pytest.param("scenario3", 14, marks=pytest.mark.slow),  # a 9-sample converged start-up
+])
 def test_rti_matches_the_converged_nmpc(scenario, steps):
     # Issue 7 acceptance (short run; the full 100-step figures are in benchmarks/RESULTS.md):
     # the RTI closed loop within 0.1% of the fully converged NMPC on the same OCP (n_p = 30,
-    # MR planner references, same start-up), in the closed-loop cost J above.
+    # MR planner references, the same converged start-up), in the closed-loop cost J above,
+    # over the run and over the samples RTI did alone.
     rti = _run(scenario, steps)
     conv = _run(scenario, steps, "controllers.rti-mpc.iteration=converged")
     assert rti.status == conv.status == "ok"
     modes = [i["mode"] for i in rti.sim.infos]
-    assert modes[:2] == ["init", "converged"] and set(modes[2:]) == {"rti"}
+    k0 = modes.index("rti")
+    assert modes[0] == "init" and set(modes[1:k0]) <= {"converged"} and set(modes[k0:]) == {"rti"}
+    assert steps - k0 >= 4  # RTI does at least 4 samples
     assert not any(i["fallback"] for i in rti.sim.infos + conv.sim.infos)
     J_rti, J_conv = closed_loop_cost(rti), closed_loop_cost(conv)
     assert abs(J_rti - J_conv) <= 1e-3 * J_conv, (J_rti, J_conv)
+    tail_rti, tail_conv = closed_loop_cost(rti, k0), closed_loop_cost(conv, k0)
+    assert abs(tail_rti - tail_conv) <= 1e-3 * tail_conv, (tail_rti, tail_conv)
 
 
 def test_phases_are_timed_and_the_cli_takes_n_hat_p():
@@ -50,7 +58,7 @@ def test_phases_are_timed_and_the_cli_takes_n_hat_p():
     assert main(["run", "scenario1", "--controller", "rti-mpc", "--set",
                  "controllers.rti-mpc.n_hat_p=15", "--set", "horizon=0.5", "--no-save",
                  "--quiet"]) == 0
-    r = _run("scenario2", 5, "controllers.rti-mpc.n_hat_p=15")
+    r = _run("scenario2", 5, "controllers.rti-mpc.n_hat_p=15", "controllers.rti-mpc.handover=0")
     assert r.status == "ok"
     rti = [i for i in r.sim.infos if i["mode"] == "rti"]
     assert len(rti) == 3
@@ -94,7 +102,7 @@ def test_references_orbit_and_measured_planning():
     c(0.0, q0)
     orbit = models.Reference(models.exosystem(pr))
     np.testing.assert_allclose(c.rti.reference, orbit.state(0.1 + 0.1 * np.arange(1, 7)))
-    m = RTIMPC(ctx, RTIMPCSettings(n_p=6, plan_from="measured", init_steps=1))
+    m = RTIMPC(ctx, RTIMPCSettings(n_p=6, plan_from="measured", init_steps=1, handover=0))
     m.reset(0.0, q0)
     infos = [m(0.1 * k, q0).info for k in range(4)]
     assert [i.get("prep_at_sample") for i in infos[1:]] == [False, True, False]
@@ -115,6 +123,7 @@ def test_references_orbit_and_measured_planning():
     ({"starts": ("rti",)}, "starts"),
     ({"qp_solver": "qpoases"}, "qp_solver"),
     ({"init_steps": 0}, "init_steps"),
+    ({"handover": -1}, "handover"),
 ])
 def test_bad_settings(kw, needle):
     with pytest.raises(SettingsError, match=needle):
@@ -148,7 +157,8 @@ def test_qp_failure_mid_run_uses_the_fallback_and_reinitialises():
 
 def test_non_finite_state_is_a_status_then_recovery():
     pr = models.preset("paper")
-    c = RTIMPC(ControlContext(pr, 0.1), RTIMPCSettings(n_p=6, fallback="zero", init_steps=1))
+    c = RTIMPC(ControlContext(pr, 0.1), RTIMPCSettings(n_p=6, fallback="zero", init_steps=1,
+                                                       handover=0))
     q = np.array([models.l2_of(pr), 0, 0, 0, 0, 0])
     c.reset(0.0, q)
     c(0.0, q)

@@ -167,7 +167,7 @@ def _box_qp(rng, n=12):
 
 def test_daqp_workspace_solves_the_box_qp():
     # Optimality of a box QP, independent of any solver: x = clip(x - a (H x + g)) for any
-    # a > 0 (projected gradient fixed point); OSQP (tolerance 1e-7) agrees to 1e-5.
+    # a > 0 (projected gradient fixed point); OSQP (tolerance 1e-8) agrees to 1e-5.
     rng = np.random.default_rng(4)
     H, g, Mx, lb, ub = _box_qp(rng)
     dx0 = rng.normal(size=3)
