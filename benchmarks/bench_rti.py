@@ -55,8 +55,9 @@ def machine() -> dict:
         info["cpu"], info["logical_cpus"] = names[0], len(names)
     except OSError:
         pass
-    import scipy
     from importlib.metadata import version
+
+    import scipy
 
     info.update(numpy=np.__version__, scipy=scipy.__version__, osqp=version("osqp"),
                 daqp=version("daqp"), load_avg_start=os.getloadavg())
@@ -233,10 +234,11 @@ def closed_loop_cost(scenario: str, extra: list[str]) -> dict:
 
 PURE = ["controllers.rti-mpc.init_steps=1", "controllers.rti-mpc.handover=0"]
 CONV = "controllers.rti-mpc.iteration=converged"
+MULTI = 'controllers.rti-mpc.shooting="multiple"'
 COMPARISONS = {
-    "scenario1": {"rti": [], "rti_pure": PURE, "converged": [CONV]},
+    "scenario1": {"rti": [], "rti_pure": PURE, "rti_multiple": [MULTI], "converged": [CONV]},
     "scenario3": {
-        "rti": [], "rti_pure": PURE,
+        "rti": [], "rti_pure": PURE, "rti_multiple": [MULTI],
         "rti_init2": ["controllers.rti-mpc.handover=0"],
         "converged": [CONV],
         "converged_from_rti_only": [CONV, 'controllers.rti-mpc.converged_starts=["rti"]'],
@@ -264,14 +266,33 @@ def comparison(steps: int) -> dict:
     return out
 
 
+def shooting_only(args) -> None:
+    base = json.loads(Path(args.out).read_text())["closed_loop"]
+    out = {"provenance": provenance(), "machine": machine()}
+    for sc in COMPARISONS:
+        r = closed_loop_cost(sc, [f"horizon={args.compare_steps * 0.1}", MULTI])
+        ref = base[sc]["converged"]["J"]
+        r["converged_J"], r["rel_diff_vs_converged"] = ref, (r["J"] - ref) / ref
+        out[sc] = r
+        print(f"{sc} rti_multiple J {r['J']:.4f} rel. to converged {r['rel_diff_vs_converged']:+.3e}"
+              f" first RTI sample {r['first_rti_sample']} fallbacks {r['fallbacks']}", flush=True)
+    path = Path(args.out).with_name("rti_shooting.json")
+    path.write_text(json.dumps(out, indent=1) + "\n")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--compare-steps", type=int, default=100)
     ap.add_argument("--skip-compare", action="store_true")
+    ap.add_argument("--shooting-only", action="store_true",
+                    help="only the multiple-shooting loops, against the converged J of --out "
+                         "(written to results/rti_shooting.json)")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "rti.json"))
     args = ap.parse_args()
+    if args.shooting_only:
+        return shooting_only(args)
     doc = {"machine": machine(), "paper_table4_us": PAPER_US, "table4": {}}
     for n_p in (30, 40):
         for sc in ("scenario1", "scenario2", "scenario3"):

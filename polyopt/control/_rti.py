@@ -40,9 +40,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import models
+import polyopt.mpc as mpc
 from polyopt.errors import SettingsError
-from polyopt.mpc import (CallableMap, NLPSettings, RealTimeIteration, RTISettings, TrackingOCP,
-                         build_c_kernel, build_mr_plan_kernel, c_compiler, solve_nlp)
 
 from ._context import ControlContext
 from ._mr import MRPlanner, MRRegulationSettings, Plan
@@ -59,9 +58,9 @@ _STARTS = ("previous", "zero", "planner", "rti")
 DEFAULT_N_P = 30
 
 
-def _opt_int(v, name):
-    if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
-        raise SettingsError(f"`{name}` must be an integer >= 1, got {v!r}.")
+def _opt_int(v, name, low=1):
+    if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < low):
+        raise SettingsError(f"`{name}` must be an integer >= {low}, got {v!r}.")
 
 
 def _weights(v, name: str, n: int) -> tuple:
@@ -93,7 +92,8 @@ class RTIMPCSettings:
     route : {"auto", "c", "numpy"}
         Linearisation/condensing in generated C (Lie map only) or NumPy; "auto"
         takes C when a compiler is found and the map is the Lie map.
-    qp_solver : {"daqp", "osqp"}; qp_max_iter : int; qp_warm_start, tentative_solve : bool
+    qp_solver : {"daqp", "osqp"}; qp_max_iter : int; qp_warm_start, tentative_solve : bool;
+    shooting : {"single", "multiple"}
         See :class:`polyopt.mpc.RTISettings`.
     iteration : {"rti", "converged"}
         One QP per sample, or Gauss-Newton to convergence every sample.
@@ -142,6 +142,7 @@ class RTIMPCSettings:
     qp_max_iter: int = 1000
     qp_warm_start: bool = True
     tentative_solve: bool = True
+    shooting: str = "single"
     iteration: str = "rti"
     starts: tuple = ("previous", "zero", "planner")
     converged_starts: tuple = ("rti", "previous")
@@ -154,8 +155,9 @@ class RTIMPCSettings:
     planner: MRRegulationSettings = field(default_factory=MRRegulationSettings)
 
     def __post_init__(self) -> None:
-        _opt_int(self.n_p, "n_p")
-        _opt_int(self.n_hat_p, "n_hat_p")
+        for name, low in (("n_p", 1), ("n_hat_p", 1), ("lie_order", 1), ("init_steps", 1),
+                          ("handover", 0)):
+            _opt_int(getattr(self, name), name, low)
         if self.n_p is not None and self.n_hat_p is not None and self.n_p != 2 * self.n_hat_p:
             raise SettingsError(f"`n_p` must equal 2 n_hat_p when both are given, got n_p = "
                                 f"{self.n_p} and n_hat_p = {self.n_hat_p}.")
@@ -167,7 +169,6 @@ class RTIMPCSettings:
         if min(self.r_weight) <= 0:
             raise SettingsError(f"`r_weight` must be > 0 (the condensed Hessian is factorised), "
                                 f"got {self.r_weight!r}.")
-        _opt_int(self.lie_order, "lie_order")
         for name in ("starts", "converged_starts"):
             starts = tuple(getattr(self, name))
             allowed = _STARTS if name == "converged_starts" else _STARTS[:3]
@@ -175,13 +176,10 @@ class RTIMPCSettings:
                 raise SettingsError(f"`{name}` must be a non-empty list of {list(allowed)}, "
                                     f"got {getattr(self, name)!r}.")
             object.__setattr__(self, name, starts)
-        _opt_int(self.init_steps, "init_steps")
-        if isinstance(self.handover, bool) or not isinstance(self.handover, int) or self.handover < 0:
-            raise SettingsError(f"`handover` must be an integer >= 0, got {self.handover!r}.")
         if not isinstance(self.reinitialise, bool):
             raise SettingsError(f"`reinitialise` must be true or false, got {self.reinitialise!r}.")
-        NLPSettings("gn", self.nlp_max_iter, self.nlp_tol)
-        self.rti_settings("numpy")  # validates qp_solver, qp_max_iter, qp_warm_start, tentative_solve
+        mpc.NLPSettings("gn", self.nlp_max_iter, self.nlp_tol)
+        self.rti_settings("numpy")  # validates the QP and shooting settings
 
     @property
     def horizon(self) -> int:
@@ -190,9 +188,9 @@ class RTIMPCSettings:
             return self.n_p
         return 2 * self.n_hat_p if self.n_hat_p is not None else DEFAULT_N_P
 
-    def rti_settings(self, route: str) -> RTISettings:
-        return RTISettings(route, self.qp_solver, self.qp_max_iter, self.qp_warm_start,
-                           self.tentative_solve)
+    def rti_settings(self, route: str) -> mpc.RTISettings:
+        return mpc.RTISettings(route, self.qp_solver, self.qp_max_iter, self.qp_warm_start,
+                           self.tentative_solve, self.shooting)
 
 
 def rti_prediction(context: ControlContext, s: RTIMPCSettings):
@@ -202,33 +200,23 @@ def rti_prediction(context: ControlContext, s: RTIMPCSettings):
     (the same generated expressions), so the converged solves use it too.
     """
     m = circular_prediction_map(context.preset, context.delta_bar, s.prediction, s.lie_order)
-    want_c = s.route == "c" or (s.route == "auto" and s.prediction == "lie" and c_compiler())
+    want_c = s.route == "c" or (s.route == "auto" and s.prediction == "lie" and mpc.c_compiler())
     if not want_c:
         return m, None, "numpy"
     if s.prediction != "lie":
         raise SettingsError(f"`route` 'c' supports `prediction` 'lie' only, got {s.prediction!r}.")
-    kernel = build_c_kernel(m.fun.function.source, 6, 3)
-    return CallableMap(6, 3, context.delta_bar, kernel, kernel.jac,
+    kernel = mpc.build_c_kernel(m.fun.function.source, 6, 3)
+    return mpc.CallableMap(6, 3, context.delta_bar, kernel, kernel.jac,
                        description=f"{m.description} (C)"), kernel, "c"
 
 
 def compiled_planner(planner: MRPlanner):
     """``plan(t, q, n) -> Plan`` of the MR planner in generated C, or None for a "local" A_d.
 
-    The same design model and feedback as ``MRPlanner.plan`` (tests: equal to 1e-15).
+    The same design model and feedback as ``MRPlanner.plan`` (tests: equal to 1e-14).
     """
-    if callable(planner.A_d):
-        return None
-    m, exo = planner.model, planner.model.exo
-    k = build_mr_plan_kernel(m.design.f_delta.source, m.design.g_delta.source, m.f.source)
-    consts = {"delta_bar": m.delta_bar, "T_xi": exo.T_xi, "E_half": m.E_half, "E_full": m.E_full,
-              "Pi": exo.Pi, "q_star": exo.q_star, "A_d": planner.A_d, "eccentric": m.eccentric}
-
-    def plan(t: float, q: np.ndarray, n_steps: int) -> Plan:
-        states, controls = k.plan(q, exo.omega(t), n_steps, **consts)
-        return Plan(t, m.delta_bar, states, controls)
-
-    return plan
+    f = mpc.compiled_mr_plan(planner.model, planner.A_d)
+    return None if f is None else (lambda t, q, n: Plan(t, planner.model.delta_bar, *f(t, q, n)))
 
 
 class RTIMPC:
@@ -248,11 +236,11 @@ class RTIMPC:
         m, kernel, self.route = rti_prediction(context, s)
         fast = compiled_planner(self.planner) if self.route == "c" else None
         self._plan_fn = fast or self.planner.plan
-        self.ocp = TrackingOCP(m, self.n_p, np.diag(s.q_weight), np.diag(s.r_weight),
+        self.ocp = mpc.TrackingOCP(m, self.n_p, np.diag(s.q_weight), np.diag(s.r_weight),
                                lb=None if math.isinf(bound) else -bound,
                                ub=None if math.isinf(bound) else bound, name="rti-mpc")
-        self.rti = RealTimeIteration(self.ocp, s.rti_settings(self.route), kernel)
-        self.nlp = NLPSettings("gn", s.nlp_max_iter, s.nlp_tol)
+        self.rti = mpc.RealTimeIteration(self.ocp, s.rti_settings(self.route), kernel)
+        self.nlp = mpc.NLPSettings("gn", s.nlp_max_iter, s.nlp_tol)
         self._steps = np.arange(1, self.n_p + 1) * db
         self.reset(0.0, np.zeros(6))
 
@@ -320,13 +308,13 @@ class RTIMPC:
         for name in starts:
             if guesses.get(name) is None:
                 continue
-            sol = solve_nlp(self.ocp, q, ref, guesses[name], self.nlp)
+            sol = mpc.solve_nlp(self.ocp, q, ref, guesses[name], self.nlp)
             tried[name] = (sol.status, sol.cost)
             total += sol.solve_s
             if best is None or (sol.success and (not best.success or sol.cost < best.cost)):
                 best = sol
         if best is None:  # none of the starts exists yet: start from zero
-            best = solve_nlp(self.ocp, q, ref, None, self.nlp)
+            best = mpc.solve_nlp(self.ocp, q, ref, None, self.nlp)
             tried["zero"] = (best.status, best.cost)
             total += best.solve_s
         object.__setattr__(best, "solve_s", total)

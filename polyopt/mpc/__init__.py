@@ -34,3 +34,4 @@ from ._rti_c import python_to_c as python_to_c
 from ._rti_condense import condense as condense, linearise as linearise
 from ._rti_qp import QP_SOLVERS as QP_SOLVERS, DAQPWorkspace as DAQPWorkspace, OSQPCold as OSQPCold
 from ._rti_plan import MRPlanKernel as MRPlanKernel, build_mr_plan_kernel as build_mr_plan_kernel
+from ._rti_plan import compiled_mr_plan as compiled_mr_plan

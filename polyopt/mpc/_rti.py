@@ -22,10 +22,12 @@ shift (after the feedback, part of the next preparation)
     measurement.  Multiple shooting: the nodes move by the linearised step
     (``_rti_condense.nodes``) and are shifted (the last node repeated).
 
-Multiple shooting is Newton's method on the gaps too, but near L2 the map is
-strongly unstable over a long horizon (errors grow by about e^{2.5 t}), and a full
-QP step far from the solution can leave gaps of order one; single shooting keeps
-the iterate a model trajectory (benchmarks/RESULTS.md, RTI MPC).
+Both shootings give the converged NMPC's closed loop after the converged start-up
+of ``polyopt.control.RTIMPC`` (100 samples: scenario 3 -0.044% single, +0.003%
+multiple; scenario 1 +0.0065% / -0.021%).  Single shooting is the default: the
+iterate stays a model trajectory, so the cost the preparation reports is the
+model's, and near L2 (errors grow by about e^{2.5 t} over the 3-time-unit horizon)
+a full QP step far from the solution leaves multiple-shooting gaps of order one.
 """
 
 from __future__ import annotations

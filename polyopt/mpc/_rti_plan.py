@@ -24,7 +24,7 @@ from polyopt.errors import SettingsError
 
 from ._rti_c import compile_library, python_to_c
 
-__all__ = ["MRPlanKernel", "build_mr_plan_kernel"]
+__all__ = ["MRPlanKernel", "build_mr_plan_kernel", "compiled_mr_plan"]
 
 _PLAN_C = r"""
 /* Gaussian elimination with partial pivoting, M (n x n) row-major, b overwritten by x */
@@ -160,3 +160,26 @@ def build_mr_plan_kernel(f_delta_source: str, g_delta_source: str, f_source: str
     lib.mr_plan.argtypes = [ctypes.c_int, ctypes.c_double, ctypes.c_int] + [p] * 10
     lib.mr_plan.restype = ctypes.c_int
     return MRPlanKernel(lib, compile_s)
+
+
+def compiled_mr_plan(model, A_d):
+    """``plan(t, q, n_steps) -> (states, controls)`` in C for an MR design model, or None.
+
+    Parameters
+    ----------
+    model : MRDesignModelNumeric
+        ``polyopt.control``'s design model: its ``design.f_delta``, ``design.g_delta``
+        and ``f`` (generated sources), ``exo``, ``delta_bar``, ``E_half``, ``E_full``
+        and ``eccentric`` are read.
+    A_d : (6, 6) ndarray or callable
+        The MR feedback's A_d; a callable (the "local" choice) gives None.
+    """
+    if callable(A_d):
+        return None
+    exo = model.exo
+    k = build_mr_plan_kernel(model.design.f_delta.source, model.design.g_delta.source,
+                             model.f.source)
+    consts = {"delta_bar": model.delta_bar, "T_xi": exo.T_xi, "E_half": model.E_half,
+              "E_full": model.E_full, "Pi": exo.Pi, "q_star": exo.q_star, "A_d": A_d,
+              "eccentric": model.eccentric}
+    return lambda t, q, n_steps: k.plan(q, exo.omega(t), n_steps, **consts)

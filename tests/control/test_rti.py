@@ -5,8 +5,15 @@ import pytest
 
 import experiments
 import models
-from polyopt.control import (ControlContext, MRPlanner, MRRegulationSettings, RTIMPC,
-                             RTIMPCSettings, build_controller, compiled_planner)
+from polyopt.control import (
+    RTIMPC,
+    ControlContext,
+    MRPlanner,
+    MRRegulationSettings,
+    RTIMPCSettings,
+    build_controller,
+    compiled_planner,
+)
 from polyopt.errors import SettingsError
 from polyopt.mpc import c_compiler
 

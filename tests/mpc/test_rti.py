@@ -6,9 +6,19 @@ from scipy.optimize import lsq_linear
 
 import models
 from polyopt.errors import SettingsError
-from polyopt.mpc import (CallableMap, DAQPWorkspace, OSQPCold, RealTimeIteration, RTISettings,
-                         TrackingOCP, build_c_kernel, c_compiler, condense, python_to_c,
-                         residuals_and_jacobian)
+from polyopt.mpc import (
+    CallableMap,
+    DAQPWorkspace,
+    OSQPCold,
+    RealTimeIteration,
+    RTISettings,
+    TrackingOCP,
+    build_c_kernel,
+    c_compiler,
+    condense,
+    python_to_c,
+    residuals_and_jacobian,
+)
 from polyopt.mpc._rti_qp import daqp_status
 
 needs_cc = pytest.mark.skipif(c_compiler() is None, reason="no C compiler")
