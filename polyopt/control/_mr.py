@@ -132,10 +132,14 @@ class MRRegulationSettings:
         return Ad
 
 
-def mr_feedback(model: MRDesignModelNumeric, A_d, q: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """U = (u1, u2) of the MR feedback (NOTES.md item 4); ``A_d`` a matrix or A_d(omega)."""
+def mr_feedback(model: MRDesignModelNumeric, A_d, q: np.ndarray, omega: np.ndarray,
+                fg=None) -> np.ndarray:
+    """U = (u1, u2) of the MR feedback (NOTES.md item 4); ``A_d`` a matrix or A_d(omega).
+
+    ``fg`` may pass ``model.fg(q, omega)`` when the caller has it already.
+    """
     exo, db = model.exo, model.delta_bar
-    fd, g, _ = model.fg(q, omega)
+    fd, g, _ = model.fg(q, omega) if fg is None else fg
     pi0 = exo.pi(omega)
     pi1 = exo.pi(model.E_full @ omega)
     Ad = A_d(omega) if callable(A_d) else A_d
@@ -220,10 +224,10 @@ class MRPlanner:
         w = m.exo.omega(t)
         states, controls = [], []
         for _ in range(n_steps):
-            U = mr_feedback(m, self.A_d, q, w)
-            _, _, f1 = m.fg(q, w)
+            fd, g, f1 = fg = m.fg(q, w)  # one evaluation of the design model per MR period
+            U = mr_feedback(m, self.A_d, q, w, fg)
             mid = q + db * (f1 + _B @ U[:3])
-            q = m.step(q, w, U)
+            q = q + db * (fd + g @ U)
             states += [mid, q]
             controls += [U[:3], U[3:]]
             w = m.E_full @ w
