@@ -159,7 +159,8 @@ def run_campaign(campaign: Campaign | str | Path, store: str | Path | None = Non
     timeout : float
         Seconds allowed to reach the Dask scheduler and its first worker.
     mp_context : str, optional
-        Start method of the local processes (default: the platform's).
+        Start method of the local processes (default: "forkserver" where the
+        platform has it; see :class:`LocalExecutor`).
 
     Returns
     -------

@@ -60,6 +60,18 @@ def _init_worker() -> None:
             pass
 
 
+#: what the fork server imports before it forks the first worker
+_FORKSERVER_PRELOAD = ["experiments", "polyopt", "models"]
+
+
+def _default_start_method() -> str:
+    """"forkserver" with the toolkit preloaded where available, else the platform's."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_start_method()
+    multiprocessing.get_context("forkserver").set_forkserver_preload(_FORKSERVER_PRELOAD)
+    return "forkserver"
+
+
 class LocalExecutor:
     """A pool of local processes (``concurrent.futures.ProcessPoolExecutor``).
 
@@ -68,8 +80,13 @@ class LocalExecutor:
     workers : int, optional
         Number of processes (default ``os.cpu_count()``).
     mp_context : str, optional
-        Multiprocessing start method ("fork", "spawn", "forkserver"; default:
-        the platform's).
+        Multiprocessing start method ("fork", "spawn", "forkserver").  Default:
+        "forkserver" where the platform has it, else the platform's own.  Not
+        "fork": a process that has already solved a conic program holds
+        Clarabel's solver threads, and a child forked from it can wait forever
+        on a lock one of those threads held (seen: a PolyNMPC run hung in
+        ``ClarabelSOSRunner.solve``).  The fork server is a fresh process that
+        imports the toolkit once and forks every worker from there.
     """
 
     name = "local"
@@ -96,7 +113,7 @@ class LocalExecutor:
         return f"local processes ({self.workers} workers)"
 
     def start(self) -> None:
-        ctx = multiprocessing.get_context(self.mp_context) if self.mp_context else None
+        ctx = multiprocessing.get_context(self.mp_context or _default_start_method())
         self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=ctx, initializer=_init_worker)
 
     def submit(self, fn, *args) -> cf.Future:
