@@ -62,7 +62,8 @@ def test_sigkill_then_resume_matches_an_uninterrupted_campaign(tmp_path):
 
 
 def _children(pid):
-    out = []
+    """Every descendant of pid (the workers are grandchildren, below the fork server)."""
+    parent = {}
     for d in os.listdir("/proc"):
         if d.isdigit():
             try:
@@ -70,8 +71,11 @@ def _children(pid):
                     fields = f.read().rsplit(") ", 1)[1].split()
             except OSError:
                 continue
-            if int(fields[1]) == pid:
-                out.append(int(d))
+            parent[int(d)] = int(fields[1])
+    out, frontier = [], {pid}
+    while frontier:
+        frontier = {p for p, pp in parent.items() if pp in frontier}
+        out += sorted(frontier)
     return out
 
 
@@ -98,7 +102,7 @@ def test_workers_die_with_a_killed_runner(tmp_path):
         while not _complete(store) and proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.01)
         workers = _children(proc.pid)
-        assert len(workers) >= 2 and proc.poll() is None
+        assert len(workers) >= 2 and proc.poll() is None  # at least the 2 workers
         os.kill(proc.pid, sig)
         rc = proc.wait(timeout=30)
         deadline = time.monotonic() + 10
