@@ -120,7 +120,7 @@ def qp_histogram(path: Path, samples: dict[str, np.ndarray], paper_us: dict[str,
         ax.text(v, ax.get_ylim()[1] * 0.9, f" paper {sc}: {v:.0f} us", rotation=90, fontsize=7,
                 va="top")
     ax.set_xscale("log")
-    ax.set_xlabel("QP solve time per sample [us] (log scale)")
+    ax.set_xlabel("QP time per sample: preparation QP work + feedback QP [us] (log scale)")
     ax.set_ylabel("samples")
     ax.set_title("RTI MPC: QP time per sample (ours: DAQP, this machine; paper: qpOASES, i7)")
     ax.legend(fontsize=7)

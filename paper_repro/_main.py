@@ -10,8 +10,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from experiments import provenance
 from experiments._provenance import machine as _machine
 
@@ -21,7 +19,7 @@ from ._execute import execute
 from ._load import load_run
 from ._paper import PAPER_LABELS, PAPER_QP_US, PAPER_TABLES
 from ._plan import SCENARIOS, plan_runs
-from ._tables import QP_KEYS, kpi_table, rti_table, write_table
+from ._tables import kpi_table, rti_qp_samples, rti_table, write_table
 
 __all__ = ["main", "build_parser", "reproduce"]
 
@@ -95,14 +93,11 @@ def _tables_and_figures(out: Path, runs, loaded, preset) -> tuple[list[str], lis
         samples = {}
         for (sc, n_p), r in sorted(rti.items()):
             if n_p == 30:
-                for k in QP_KEYS:
-                    a = r.info_array(k)
-                    if a.size and np.any(np.isfinite(a)):
-                        samples[f"{sc} n_p=30"] = a[np.isfinite(a)] * 1e6
-                        break
+                samples[f"{sc} n_p=30"] = rti_qp_samples(r)["qp_time"] * 1e6
         F.qp_histogram(out / "fig_scenario5_qp_time.png", samples, PAPER_QP_US)
         figures.append(("fig_scenario5_qp_time.png", "histogram of the RTI QP time per sample "
-                        "(us, log scale) for scenarios 1-3 at n_p = 30, the paper's averages dashed."))
+                        "(preparation QP work + feedback QP, over the samples RTI did alone; "
+                        "us, log scale) for scenarios 1-3 at n_p = 30, the paper's averages dashed."))
     return tables_md, figures, by_sc, rti
 
 

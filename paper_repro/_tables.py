@@ -11,10 +11,9 @@ import numpy as np
 from ._load import StoredRun
 from ._paper import PAPER_LABELS, PAPER_QP_US, PAPER_TABLES
 
-__all__ = ["kpi_table", "rti_table", "write_table", "fmt", "QP_KEYS"]
+__all__ = ["kpi_table", "rti_table", "rti_qp_samples", "write_table", "fmt"]
 
 #: info keys holding the QP time of an RTI step (seconds), first found wins
-QP_KEYS = ("qp_s", "qp_time_s", "t_qp_s")
 
 
 def fmt(x, digits: int = 4) -> str:
@@ -49,25 +48,38 @@ def kpi_table(scenario: str, runs: dict[str, StoredRun]) -> tuple[list[str], lis
     return header, rows
 
 
-def _qp_times(r: StoredRun) -> np.ndarray:
-    for k in QP_KEYS:
-        a = r.info_array(k)
-        if a.size and np.any(np.isfinite(a)):
-            return a[np.isfinite(a)]
-    return np.zeros(0)
+def rti_qp_samples(r: StoredRun) -> dict[str, np.ndarray]:
+    """Per-sample QP times (seconds) of the samples RTI did alone (``mode == "rti"``).
+
+    "qp_time" is the QP work of one sample, as in ``benchmarks/bench_rti.py``: the
+    preparation's (factorisation, least-distance update, tentative solve;
+    ``qp_prepare_s``) plus the feedback QP at the measurement (``qp_s``).  This is the
+    figure comparable with the paper's ACADO + qpOASES time, which solves a QP with a
+    new Hessian every sample.  "feedback_qp" is the feedback QP alone.
+    """
+    idx = [k for k, i in enumerate(r.infos) if i.get("mode") == "rti"]
+    fb, prep = r.info_array("qp_s"), r.info_array("qp_prepare_s")
+    if not idx or fb.size == 0:
+        return {"qp_time": np.zeros(0), "feedback_qp": np.zeros(0)}
+    fb, prep = fb[idx], (prep[idx] if prep.size else np.full(len(idx), np.nan))
+    tot = fb + prep
+    return {"qp_time": tot[np.isfinite(tot)], "feedback_qp": fb[np.isfinite(fb)]}
 
 
 def rti_table(runs: dict[tuple[str, int], StoredRun], machine: str) -> tuple[list[str], list[list[str]]]:
-    """Table 4: mean and p95 QP time per sample against the paper's ACADO/qpOASES figures."""
-    header = ["scenario", "n_p", "status", "mean QP (us)", "p95 QP (us)", "median QP (us)",
-              "paper mean QP (us, n_p = 30)", "final ‖e‖", "machine"]
+    """Table 4: QP time per RTI sample against the paper's ACADO/qpOASES figures."""
+    header = ["scenario", "n_p", "status", "RTI samples", "QP time mean (us)", "QP time p95 (us)",
+              "QP time median (us)", "feedback QP median (us)", "paper mean QP (us, n_p = 30)",
+              "final ‖e‖", "machine"]
     rows = []
     for (sc, n_p), r in sorted(runs.items()):
-        qp = _qp_times(r) * 1e6
-        rows.append([sc, str(n_p), _status(r),
+        s = rti_qp_samples(r)
+        qp, fb = s["qp_time"] * 1e6, s["feedback_qp"] * 1e6
+        rows.append([sc, str(n_p), _status(r), str(qp.size),
                      fmt(float(qp.mean()) if qp.size else None, 4),
                      fmt(float(np.percentile(qp, 95)) if qp.size else None, 4),
                      fmt(float(np.median(qp)) if qp.size else None, 4),
+                     fmt(float(np.median(fb)) if fb.size else None, 4),
                      fmt(PAPER_QP_US.get(sc)) if n_p == 30 else "-",
                      fmt(r.metrics.get("final_error")), machine])
     return header, rows
