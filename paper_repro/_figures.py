@@ -111,13 +111,19 @@ def controls_figure(path: Path, title: str, runs: dict[str, StoredRun], preset,
 def qp_histogram(path: Path, samples: dict[str, np.ndarray], paper_us: dict[str, float]) -> Path:
     """Histogram of the RTI QP time per sample, with the paper's averages marked."""
     fig, ax = plt.subplots(figsize=(8, 4.5))
+    allv = np.concatenate([us for us in samples.values() if us.size] or [np.ones(1)])
+    lo, hi = min(allv.min(), *paper_us.values()), max(allv.max(), *paper_us.values())
+    bins = np.geomspace(lo / 1.05, hi * 1.05, 50)  # equal widths on the log axis
     for (label, us), color in zip(samples.items(), ("tab:blue", "tab:orange", "tab:green",
                                                     "tab:red", "tab:purple", "tab:brown")):
         if us.size:
-            ax.hist(us, bins=40, alpha=0.5, color=color, label=f"{label} (mean {us.mean():.1f} us)")
-    for sc, v in paper_us.items():
+            ax.hist(us, bins=bins, alpha=0.5, color=color,
+                    label=f"{label} (mean {us.mean():.1f} us)")
+    top = ax.get_ylim()[1]
+    for i, (sc, v) in enumerate(paper_us.items()):
         ax.axvline(v, ls="--", color="k", lw=0.8)
-        ax.text(v, ax.get_ylim()[1] * 0.9, f" paper {sc}: {v:.0f} us", rotation=90, fontsize=7,
+        ax.text(v * 0.995, top * (0.95 - 0.3 * i), f"paper {sc}: {v:.0f} us ", rotation=90,
+                fontsize=7, ha="right",
                 va="top")
     ax.set_xscale("log")
     ax.set_xlabel("QP time per sample: preparation QP work + feedback QP [us] (log scale)")
