@@ -123,20 +123,21 @@ def summarize(rows: Sequence[Mapping[str, str]], name: str = "campaign") -> Camp
 
 
 def sweep_axes(rows: Sequence[Mapping[str, str]]) -> list[str]:
-    """Index columns worth plotting success against: delta_bar first, then every other
-    numeric setting that varies in the campaign (resolved columns, then ``param:*``)."""
+    """Index columns worth plotting success against: every numeric setting that varies
+    in the campaign (delta_bar first, then the other resolved columns, then ``param:*``);
+    delta_bar alone when nothing varies."""
     if not rows:
         return []
     cols = list(rows[0])
     resolved = ["delta_bar", "injection", "u_max", "k", "srp_amplitude", "horizon"]
     params = [c for c in cols if c.startswith("param:")
               and c[6:] not in _RESOLVED_BY and c[6:] != "controller"]
-    out = ["delta_bar"]
-    for c in resolved[1:] + params:
+    out = []
+    for c in resolved + params:
         vals = {v for v in (_float(r[c]) for r in rows) if math.isfinite(v)}
         if len(vals) > 1:
             out.append(c)
-    return out
+    return out or ["delta_bar"]
 
 
 def success_curve(rows: Sequence[Mapping[str, str]], column: str,

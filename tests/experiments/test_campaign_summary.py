@@ -49,7 +49,8 @@ def test_success_curve_bins_many_values():
     x, rate, n = success_curve(rows, "injection", bins=4)["a"]
     # 4 equal bins on [0, 0.99]: 25 values each, the first two all ok, the last two none
     assert list(n) == [25, 25, 25, 25] and list(rate) == [1.0, 1.0, 0.0, 0.0]
-    assert sweep_axes(rows) == ["delta_bar", "injection"]
+    assert sweep_axes(rows) == ["injection"]  # delta_bar is the same in every row
+    assert sweep_axes(ROWS) == ["delta_bar"]  # ROWS sweep delta_bar (0.1, 0.2)
 
 
 def test_plots_are_written(tmp_path):
