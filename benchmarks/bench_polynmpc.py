@@ -54,18 +54,10 @@ PAPER = {"scenario1": (0.069, 0.98), "scenario2": (0.0323, 5.3414), "scenario3":
 
 
 def machine() -> dict:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     import clarabel
     import scipy
 
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {**experiments.machine(), "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__, "clarabel": clarabel.__version__,
             "load_average": list(os.getloadavg())}
 

@@ -41,17 +41,9 @@ def machine_info() -> dict:
     import cvxpy
     import scs
 
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import os
+    from experiments import machine
 
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {**machine(), "python": platform.python_version(),
             "numpy": np.__version__, "cvxpy": cvxpy.__version__, "clarabel": clarabel.__version__,
             "scs": scs.__version__, "sympy": sp.__version__, "date": time.strftime("%Y-%m-%d %H:%M")}
 

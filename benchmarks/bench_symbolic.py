@@ -152,22 +152,16 @@ def machine() -> dict:
     import scipy
     import sympy
 
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from experiments import machine as base
+
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
                                 text=True).stdout.strip()
     except OSError:
         commit = None
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+    return {**base(), "python": platform.python_version(),
             "numpy": numpy.__version__, "scipy": scipy.__version__, "sympy": sympy.__version__,
-            "platform": platform.platform(), "commit": commit,
+            "commit": commit,
             "date": time.strftime("%Y-%m-%d")}
 
 

@@ -11,6 +11,7 @@ from ._campaign_store import StoreStatus as StoreStatus
 from ._campaign_store import build_index as build_index
 from ._campaign_store import read_index as read_index
 from ._campaign_store import store_status as store_status
+from ._provenance import machine as machine
 from ._provenance import provenance as provenance
 from ._run import RunResult as RunResult
 from ._run import build_context as build_context

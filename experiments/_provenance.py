@@ -62,6 +62,7 @@ def _read_git() -> dict[str, str | bool]:
 
 
 def machine() -> dict[str, str | int]:
+    """CPU model name (/proc/cpuinfo, else the platform's), logical cores and platform."""
     cpu = platform.processor() or ""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
