@@ -162,12 +162,13 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray) -> float:
     zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
     r = f_full - relax.phi.T @ zc
     phi = relax.phi.tocsc()
+    phi.sort_indices()  # the first largest entry of each column, in row order
+    ptr, rows, vals = phi.indptr, phi.indices, phi.data
     for a in np.flatnonzero(r[1:] != 0) + 1:
-        col = phi[:, a]
-        rows, vals = col.indices, col.data
-        if rows.size == 0:
+        lo, hi = ptr[a], ptr[a + 1]
+        if hi == lo:
             return float("nan")
-        k = int(np.argmax(np.abs(vals)))
+        k = lo + int(np.argmax(np.abs(vals[lo:hi])))
         zc[rows[k]] += r[a] / vals[k]
     row00 = blk.start  # entry (0, 0): the constant basis monomial times itself
     if np.any(blk.basis[0] != 0):
