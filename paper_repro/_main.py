@@ -15,7 +15,7 @@ from experiments._provenance import machine as _machine
 
 from . import _figures as F
 from ._claims import check_claims, convention_check
-from ._execute import execute
+from ._execute import execute, is_complete, run_dir_for
 from ._load import load_run
 from ._paper import PAPER_LABELS, PAPER_QP_US, PAPER_TABLES
 from ._plan import SCENARIOS, plan_runs
@@ -40,7 +40,8 @@ def add_arguments(p) -> None:
     p.add_argument("--quick", action="store_true",
                    help="smoke version: T = 2 time units (a fifth of the runs) instead of 10")
     p.add_argument("--only", action="append", default=[], choices=SCENARIOS, metavar="SCENARIO",
-                   help=f"only these scenarios (repeatable): {', '.join(SCENARIOS)}")
+                   help=f"run only these scenarios (repeatable): {', '.join(SCENARIOS)}; the report "
+                        "keeps the other scenarios the store already holds")
     p.add_argument("--preset", default="paper", choices=("paper", "physical"),
                    help="paper (default: the authors' values) or physical (true units)")
     p.add_argument("--out", default=None, help="output folder (default results/paper[-physical][-quick])")
@@ -146,11 +147,18 @@ def reproduce(args) -> int:
     before = sum(1 for _ in store.glob("*/metrics.json")) if store.exists() else 0
     dirs = execute(runs, store, fresh=args.fresh, executor=args.executor, scheduler=args.scheduler,
                    workers=args.workers, progress=not args.no_progress)
-    loaded = {label: load_run(d) for label, d in dirs.items()}
+    # --only limits what runs, not what is reported: the other scenarios' runs that the
+    # store already holds complete stay in the tables, the figures and the report
+    full = plan_runs((), args.preset, args.quick)
+    for r in full:
+        if r.label not in dirs and is_complete(run_dir_for(store, r)):
+            dirs[r.label] = run_dir_for(store, r)
+    report_runs = [r for r in full if r.label in dirs]
+    loaded = {r.label: load_run(dirs[r.label]) for r in report_runs}
     import models
 
     preset = models.preset(args.preset)
-    tables_md, figures, by_sc, rti = _tables_and_figures(out, runs, loaded, preset)
+    tables_md, figures, by_sc, rti = _tables_and_figures(out, report_runs, loaded, preset)
     claims = check_claims(by_sc)
     conv = convention_check(by_sc)
     configs = {c: next(r.config for r in d.values()) for c, d in
@@ -163,7 +171,8 @@ def reproduce(args) -> int:
               "date": _dt.date.today().isoformat(), "commit": prov["git"]["commit"][:12],
               "dirty": prov["git"]["dirty"], "machine": f"{prov['machine']['cpu']}, "
               f"{prov['machine']['cores']} cores", "wall_s": time.perf_counter() - t0,
-              "runs": len(runs), "computed": max(after - before, 0) if not args.fresh else len(runs)}
+              "runs": len(report_runs),
+              "computed": max(after - before, 0) if not args.fresh else len(runs)}
     from ._report import write_report
 
     write_report(out / "REPORT.md", header=header, tables_md=tables_md, claims=claims, conv=conv,
