@@ -45,6 +45,17 @@ def test_summary_records_every_run(quick):
     assert {c["claim"].split(":")[0] for c in doc["claims"]} >= {"Scenario 1", "Scenario 2"}
 
 
+def test_only_keeps_the_other_scenarios_in_the_report(quick):
+    # --only scenario1 into a folder whose store holds every run: nothing is recomputed
+    # and the report still has Tables 1-4 and every figure
+    assert main(["--quick", "--only", "scenario1", "--out", str(quick), "--no-progress"]) == 0
+    report = (quick / "REPORT.md").read_text()
+    assert "(0 computed" in report
+    for title in ("Table 1 -", "Table 2 -", "Table 3 -", "Scenario 4:", "Table 4 -"):
+        assert title in report
+    assert "fig_scenario5_qp_time.png" in report
+
+
 def test_paper_tables_transcription():
     # Tables 1-3 of the paper: 4 controllers each, N/A as None (NOTES.md)
     assert PAPER_TABLES["scenario1"]["regulation"] == (0.002, 2.29)
