@@ -10,17 +10,16 @@ worker process is an executor-level event (``outcome`` returns "lost").
 from __future__ import annotations
 
 import concurrent.futures as cf
-import ctypes
 import multiprocessing
 import os
 import signal
-import sys
 import traceback
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from polyopt.errors import SettingsError
 
+from ._forkserver import die_with_parent
 from ._provenance import provenance
 from ._run import run_scenario
 from ._scenario import scenario_from_mapping
@@ -51,13 +50,9 @@ def execute_run(raw: dict, key: str) -> tuple[str, Any]:
 def _init_worker() -> None:
     # Ctrl-C goes to the parent, which stops submitting and shuts the pool down.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform == "linux":
-        # die with the parent: a SIGKILLed runner must not leave workers computing
-        # runs that nobody will write (prctl PR_SET_PDEATHSIG = 1)
-        try:
-            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)
-        except (OSError, AttributeError):  # pragma: no cover - no prctl in this libc
-            pass
+    # a SIGKILLed runner (or fork server) must not leave workers computing runs that
+    # nobody will write
+    die_with_parent()
 
 
 #: what the fork server imports before it forks the first worker

@@ -123,8 +123,7 @@ def qp_histogram(path: Path, samples: dict[str, np.ndarray], paper_us: dict[str,
     for i, (sc, v) in enumerate(paper_us.items()):
         ax.axvline(v, ls="--", color="k", lw=0.8)
         ax.text(v * 0.995, top * (0.95 - 0.3 * i), f"paper {sc}: {v:.0f} us ", rotation=90,
-                fontsize=7, ha="right",
-                va="top")
+                fontsize=7, ha="right", va="top")
     ax.set_xscale("log")
     ax.set_xlabel("QP time per sample: preparation QP work + feedback QP [us] (log scale)")
     ax.set_ylabel("samples")

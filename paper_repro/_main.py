@@ -10,8 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+from experiments import machine as _machine
 from experiments import provenance
-from experiments._provenance import machine as _machine
 
 from . import _figures as F
 from ._claims import check_claims, convention_check

@@ -3,10 +3,9 @@
 Regression: with the "fork" start method, a child forked from a process that had
 already solved a Clarabel problem waited forever inside ``ClarabelSOSRunner.solve``
 (the CI run of the paper reproduction hung there for 90 minutes).  A plain SDP
-reproduces it: solve once here, then once in a worker.
+reproduces it: solve once here, then once in a worker started by the default start
+method ("forkserver" where the platform has it, else the platform's own).
 """
-
-import multiprocessing
 
 import cvxpy as cp
 import numpy as np
@@ -27,8 +26,6 @@ def small_sdp() -> float:
     return float(prob.value)
 
 
-@pytest.mark.skipif("forkserver" not in multiprocessing.get_all_start_methods(),
-                    reason="no fork server on this platform")
 def test_worker_solves_after_the_parent_did():
     # min <C, X> s.t. tr X = 1, X PSD equals lambda_min(C) (Rayleigh quotient)
     expected = np.linalg.eigvalsh(_cost())[0]
