@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import models
+from polyopt import mpc
 from polyopt.codegen import compile_spec
+from polyopt.errors import SettingsError
 from polyopt.mpc import CallableMap
 from polyopt.symbolic import MapSpec
 
-__all__ = ["lie_prediction_map"]
+__all__ = ["lie_prediction_map", "c_prediction_map", "KERNELS"]
+
+#: Where the values and Jacobians of a Lie prediction map are computed.
+KERNELS = ("auto", "c", "numpy")
 
 
 def lie_prediction_map(preset: models.Preset, delta_bar: float, order: int) -> CallableMap:
@@ -25,3 +30,23 @@ def lie_prediction_map(preset: models.Preset, delta_bar: float, order: int) -> C
         return F, J["q"], J["u"]
 
     return CallableMap(6, 3, delta_bar, cm, value_and_jac, description=f"Lie series order {order}")
+
+
+def c_prediction_map(m: CallableMap, kernel: str = "auto"):
+    """``(map, C kernel or None, kernel used)`` for a Lie map of :func:`lie_prediction_map`.
+
+    ``kernel``: "numpy" keeps ``m``; "c" wraps the same generated expressions compiled
+    to C (``polyopt.mpc.build_c_kernel``: one call for a batch of points, a few
+    microseconds each); "auto" is "c" when a C compiler is found.
+
+    Raises
+    ------
+    SettingsError
+        If ``kernel`` is not one of :data:`KERNELS`, or is "c" without a C compiler.
+    """
+    if kernel not in KERNELS:
+        raise SettingsError(f"`kernel` must be one of {list(KERNELS)}, got {kernel!r}.")
+    if kernel == "numpy" or (kernel == "auto" and not mpc.c_compiler()):
+        return m, None, "numpy"
+    k = mpc.build_c_kernel(m.fun.function.source, m.n_x, m.n_u)
+    return CallableMap(m.n_x, m.n_u, m.delta, k, k.jac, description=f"{m.description} (C)"), k, "c"

@@ -25,6 +25,7 @@ import models
 from polyopt import codegen, symbolic
 from polyopt.errors import SettingsError
 from polyopt.mpc import (
+    CKernel,
     NLPSettings,
     PolynomialStepMap,
     SOSRoute,
@@ -35,6 +36,7 @@ from polyopt.mpc import (
 )
 
 from ._context import ControlContext
+from ._lie_map import KERNELS, c_prediction_map
 from ._protocol import ControlPlan
 
 __all__ = ["PolyNMPCSettings", "PolyNMPC", "polynomial_prediction_map", "polynmpc_ocp",
@@ -108,6 +110,11 @@ class PolyNMPCSettings:
         solution, the better one), or the shifted previous solution, or zero.  A
         failed polish falls back to the previous solution, then to zero.
     nlp_solver, max_iter : NLP settings of the polish and of ``route = "nlp"``.
+    kernel : {"auto", "c", "numpy"}
+        Where the Lie map's values and Jacobians are computed for ``expansion =
+        "state"``: generated C (the same expressions; one call per batch of
+        points), the generated NumPy code, or "auto" (C when a compiler is found).
+        Results agree to rounding; C takes ~2 ms off a scenario-1 step.
     tol : float, optional
         SOS solver tolerance (default: 1e-8 with a box, 1e-9 without; see
         ``polyopt.mpc.SOSRouteSettings``).
@@ -131,6 +138,7 @@ class PolyNMPCSettings:
     nlp_solver: str = "gn"
     max_iter: int = 100
     tol: float | None = None
+    kernel: str = "auto"
 
     def __post_init__(self) -> None:
         for name in ("n_p", "d", "p"):
@@ -150,7 +158,7 @@ class PolyNMPCSettings:
         if self.lb is not None and self.ub is not None:
             box_matrix(1, self.lb, self.ub)  # lb <= ub, one clear error
         for name, allowed in (("route", ROUTES), ("center", ("zero", "previous")),
-                              ("fallback", POLY_FALLBACKS)):
+                              ("fallback", POLY_FALLBACKS), ("kernel", KERNELS)):
             if getattr(self, name) not in allowed:
                 raise SettingsError(f"`{name}` must be one of {list(allowed)}, got {getattr(self, name)!r}.")
         NLPSettings(self.nlp_solver, self.max_iter)  # validates nlp_solver, max_iter
@@ -196,6 +204,7 @@ def polynmpc_ocp(context: ControlContext, settings: PolyNMPCSettings) -> Trackin
         from ._mrmpc import circular_prediction_map
 
         mp = circular_prediction_map(context.preset, context.delta_bar, "lie", s.p)
+        mp = c_prediction_map(mp, s.kernel)[0]
     lb, ub = s.box(context.u_max)
     C = np.hstack([np.eye(3), np.zeros((3, 3))])
     return TrackingOCP(mp, s.n_p, np.diag(s.q_weight), np.diag(s.r_weight), C=C, lb=lb, ub=ub,
@@ -216,6 +225,9 @@ class PolyNMPC:
         self.context, self.period = context, context.delta_bar
         self.reference = models.Reference(context.exo)
         self.ocp = polynmpc_ocp(context, s)
+        #: where the prediction map is evaluated: "c", "numpy" or "polynomial" (expansion "l2")
+        self.kernel = ("polynomial" if s.expansion == "l2" else
+                       "c" if isinstance(getattr(self.ocp.map, "fun", None), CKernel) else "numpy")
         self.nlp = NLPSettings(s.nlp_solver, s.max_iter)
         self.route = SOSRoute(self.ocp, s.sos_settings()) if s.route == "sos" else None
         self.reset(0.0, np.zeros(6))
@@ -242,7 +254,8 @@ class PolyNMPC:
         center = _shift(self._U) if self.settings.center == "previous" else None
         sol = self.route.solve(q, ref, center)
         ex, tm = sol.extra, sol.extra["times"]
-        info = {"status": sol.status, "solver": sol.solver, "route": "sos", "cost": sol.cost,
+        info = {"status": sol.status, "solver": sol.solver, "route": "sos", "kernel": self.kernel,
+                "cost": sol.cost,
                 "lower_bound": sol.lower_bound, "certified": ex["certified"], "gap": ex["gap"],
                 "truncated_cost": ex["truncated_cost"], "iterations": sol.iterations,
                 "solve_s": sol.solve_s, "clarabel_s": tm.get("solver", float("nan")),
@@ -263,7 +276,8 @@ class PolyNMPC:
             tried[name] = sol.status
             if best is None or (sol.success and (not best.success or sol.cost < best.cost)):
                 best = sol
-        info = {"status": best.status, "solver": best.solver, "route": "nlp", "cost": best.cost,
+        info = {"status": best.status, "solver": best.solver, "route": "nlp", "kernel": self.kernel,
+                "cost": best.cost,
                 "iterations": best.iterations, "solve_s": best.solve_s, "message": best.message,
                 "starts": tried, "fallback": None}
         if best.success and np.all(np.isfinite(best.U)):

@@ -205,9 +205,9 @@ def rti_prediction(context: ControlContext, s: RTIMPCSettings):
         return m, None, "numpy"
     if s.prediction != "lie":
         raise SettingsError(f"`route` 'c' supports `prediction` 'lie' only, got {s.prediction!r}.")
-    kernel = mpc.build_c_kernel(m.fun.function.source, 6, 3)
-    return mpc.CallableMap(6, 3, context.delta_bar, kernel, kernel.jac,
-                       description=f"{m.description} (C)"), kernel, "c"
+    from ._lie_map import c_prediction_map
+
+    return c_prediction_map(m, "c")
 
 
 def compiled_planner(planner: MRPlanner):

@@ -110,10 +110,12 @@ class TrackingOCP:
             X[i] = q
         return X
 
-    def cost(self, q0: np.ndarray, U: np.ndarray, ref: np.ndarray) -> float:
-        """The objective at U (squared weighted norms)."""
+    def cost(self, q0: np.ndarray, U: np.ndarray, ref: np.ndarray, X: np.ndarray | None = None
+             ) -> float:
+        """The objective at U (squared weighted norms); ``X``: ``rollout(q0, U)`` if known."""
         U = np.asarray(U, float).reshape(self.n_p, self.n_u)
-        E = self.rollout(q0, U) @ self.C.T - np.asarray(ref, float).reshape(self.n_p, -1)
+        X = self.rollout(q0, U) if X is None else X
+        E = X @ self.C.T - np.asarray(ref, float).reshape(self.n_p, -1)
         return float(np.einsum("ij,jk,ik->", E, self.Q, E) + np.einsum("ij,jk,ik->", U, self.R, U))
 
     def clip(self, U: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ differences of them.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -135,8 +136,9 @@ def _jac_points(m, Z: np.ndarray):
     return np.stack([np.hstack(m.jac(z[:nx], z[nx:])[1:]) for z in Z])
 
 
-def _fd_hessian(m, q, u, h: float, directions) -> np.ndarray:
-    """(n_x, n, n) second derivatives of F in z = (q, u) by central differences of jac.
+def _fd_hessian(m, q, u, h: float, directions):
+    """``(J, H)``: dF/dz at z = (q, u) and the (n_x, n, n) second derivatives of F in z
+    by central differences of jac (one batched call for z and the 2 |directions| points).
 
     Only the columns ``directions`` are differenced (the others stay zero): the first
     step of a horizon starts from the given state, where only u moves.
@@ -145,10 +147,11 @@ def _fd_hessian(m, q, u, h: float, directions) -> np.ndarray:
     z = np.concatenate([q, u])
     d = np.asarray(directions, dtype=np.int64)
     steps = h * np.maximum(1.0, np.abs(z[d]))
-    Z = np.repeat(z[None, :], 2 * d.size, axis=0)
+    Z = np.repeat(z[None, :], 2 * d.size + 1, axis=0)
     Z[np.arange(d.size), d] += steps
     Z[d.size + np.arange(d.size), d] -= steps
     J = _jac_points(m, Z)
+    J0, J = J[-1], J[:-1]
     H = np.zeros((nx, n, n))
     H[:, :, d] = np.moveaxis((J[: d.size] - J[d.size:]) / (2 * steps[:, None, None]), 0, -1)
     # symmetrise where both directions were differenced, else take the differenced side
@@ -156,7 +159,7 @@ def _fd_hessian(m, q, u, h: float, directions) -> np.ndarray:
     both[d] = True
     Ht = H.transpose(0, 2, 1)
     sym = both[:, None] & both[None, :]
-    return np.where(sym[None], 0.5 * (H + Ht), np.where(both[None, None, :], H, Ht))
+    return J0, np.where(sym[None], 0.5 * (H + Ht), np.where(both[None, None, :], H, Ht))
 
 
 def map_taylor(m, q, u, degree: int, *, fd_step: float = FD_STEP, directions=None):
@@ -186,18 +189,25 @@ def map_taylor(m, q, u, degree: int, *, fd_step: float = FD_STEP, directions=Non
             f"a truncation degree D = {degree} > 2 needs a polynomial prediction map "
             f"(PolynomialStepMap), got {type(m).__name__}; use D <= 2 or a polynomial model."
         )
-    basis = Basis(m.n_x + m.n_u, degree)
-    F, A, B = m.jac(q, u)
+    basis, pos, j, l, half = _quadratic_layout(m.n_x + m.n_u, degree)
     C = np.zeros((m.n_x, basis.size))
-    C[:, 0] = F
-    C[:, 1: 1 + m.n_x + m.n_u] = np.hstack([A, B])
+    C[:, 0] = m(q, u)
     if degree == 2:
         dirs = np.arange(m.n_x + m.n_u) if directions is None else directions
-        H = _fd_hessian(m, q, u, fd_step, dirs)
-        E = basis.exponents[basis.degrees == 2]
-        pos = np.flatnonzero(basis.degrees == 2)
-        for k, e in zip(pos, E):
-            idx = np.flatnonzero(e)
-            j, l = (idx[0], idx[0]) if idx.size == 1 else (idx[0], idx[1])
-            C[:, k] = H[:, j, l] * (0.5 if j == l else 1.0)
+        C[:, 1: 1 + m.n_x + m.n_u], H = _fd_hessian(m, q, u, fd_step, dirs)
+        C[:, pos] = H[:, j, l] * half
+    else:
+        C[:, 1: 1 + m.n_x + m.n_u] = np.hstack(m.jac(q, u)[1:])
     return basis, C
+
+
+@functools.lru_cache(maxsize=32)
+def _quadratic_layout(n: int, degree: int):
+    """Basis of degree ``degree`` in n variables and, for its degree-2 monomials z_j z_l
+    (j <= l), their positions, j, l and the Taylor factor (1/2 on the diagonal)."""
+    basis = Basis(n, degree)
+    pos = np.flatnonzero(basis.degrees == 2)
+    E = basis.exponents[pos]
+    j = np.argmax(E > 0, axis=1)
+    l = n - 1 - np.argmax(E[:, ::-1] > 0, axis=1)
+    return basis, pos, j, l, np.where(j == l, 0.5, 1.0)

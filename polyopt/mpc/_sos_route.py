@@ -363,7 +363,7 @@ class SOSRoute:
         U = ocp.clip(U)
         with np.errstate(all="ignore"):
             X = ocp.rollout(q0, U)
-            cost = ocp.cost(q0, U, ref)
+            cost = ocp.cost(q0, U, ref, X)
         status = SOS_STATUS_MAP[str(res.status)]
         cert = res.certificate
         bound = float(res.bound) * norm if res.success else None

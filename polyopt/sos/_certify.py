@@ -115,7 +115,7 @@ def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, fl
     """
     zc = np.array(z, dtype=float)
     min_eig = _clip_psd(relax, zc)
-    r = f_full - relax.phi.T @ zc
+    r = f_full - relax.phi_t @ zc
     resid = float(np.max(np.abs(r[1:]))) if r.size > 1 else 0.0
     if box is None:
         return float("nan"), min_eig, resid
@@ -131,12 +131,28 @@ def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, fl
         except RuntimeError:  # singular normal matrix: keep what we have
             break
         _clip_psd(relax, zc)
-        r = f_full - relax.phi.T @ zc
+        r = f_full - relax.phi_t @ zc
         value = float(r[0] - np.abs(r[1:]) @ weights)
         if value <= best + 1e-12 * max(1.0, abs(best)):
             break
         best, resid = value, float(np.max(np.abs(r[1:])))
     return best, min_eig, resid
+
+
+def _column_pivots(relax):
+    """Row and value of the first largest entry (in row order) of each column of Phi
+    (row -1 for an empty column), cached on the relaxation."""
+    hit = relax.cache.get("column_pivots")
+    if hit is None:
+        phi = relax.phi.tocsc()
+        phi.sort_indices()
+        ptr, rows, vals = phi.indptr, phi.indices, phi.data
+        prow, pval = np.full(phi.shape[1], -1, dtype=np.int64), np.zeros(phi.shape[1])
+        for a in np.flatnonzero(np.diff(ptr)):
+            k = ptr[a] + int(np.argmax(np.abs(vals[ptr[a]:ptr[a + 1]])))
+            prow[a], pval[a] = rows[k], vals[k]
+        hit = relax.cache["column_pivots"] = (prow, pval)
+    return hit
 
 
 def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray) -> float:
@@ -160,25 +176,21 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray) -> float:
     Z = svec_to_mat(zc[sl], blk.size)
     w, V = np.linalg.eigh(Z)
     zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
-    r = f_full - relax.phi.T @ zc
-    phi = relax.phi.tocsc()
-    phi.sort_indices()  # the first largest entry of each column, in row order
-    ptr, rows, vals = phi.indptr, phi.indices, phi.data
-    for a in np.flatnonzero(r[1:] != 0) + 1:
-        lo, hi = ptr[a], ptr[a + 1]
-        if hi == lo:
-            return float("nan")
-        k = lo + int(np.argmax(np.abs(vals[lo:hi])))
-        zc[rows[k]] += r[a] / vals[k]
+    r = f_full - relax.phi_t @ zc
+    prow, pval = _column_pivots(relax)
+    nz = np.flatnonzero(r[1:] != 0) + 1
+    if np.any(prow[nz] < 0):
+        return float("nan")
+    np.add.at(zc, prow[nz], r[nz] / pval[nz])
     row00 = blk.start  # entry (0, 0): the constant basis monomial times itself
     if np.any(blk.basis[0] != 0):
         return float("nan")
-    scale = max(1.0, abs(float((f_full - relax.phi.T @ zc)[0])))
+    scale = max(1.0, abs(float((f_full - relax.phi_t @ zc)[0])))
     for eps in (0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3):
         trial = zc.copy()
         trial[row00] += eps * scale
         Z = svec_to_mat(trial[sl], blk.size)
         margin = 1e-13 * blk.size * max(1.0, float(np.max(np.abs(Z))))
         if np.linalg.eigvalsh(Z)[0] >= margin:
-            return float((f_full - relax.phi.T @ trial)[0])
+            return float((f_full - relax.phi_t @ trial)[0])
     return float("nan")

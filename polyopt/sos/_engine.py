@@ -10,7 +10,7 @@ import numpy as np
 from ._certify import box_from_constraints, global_safe_bound, safe_bound
 from ._extract import violation
 from ._monomials import graded_order
-from ._poly import Polynomial
+from ._poly import DerivativeTable, Polynomial
 from ._recertify import recertify
 from ._recover import recover
 from ._relax import build_relaxation
@@ -99,6 +99,7 @@ class Engine:
         self._perm = graded_order(self.support)
         self._sorted_support = self.support[self._perm]
         self.box = self._box()
+        self._derivatives = None
         self.box_only = _box_only(nvars, self.ineqs, self.eqs, self.box)
         t1 = time.perf_counter()
         q, q0 = self.relax.objective_vector(np.asarray(coefficients, dtype=float))
@@ -143,7 +144,8 @@ class Engine:
         if raw.status not in _INFEASIBLE + _UNBOUNDED and np.all(np.isfinite(raw.y)):
             y_full = np.concatenate([[1.0], raw.y])
             mins, ranks, flat, kind = recover(
-                self.relax, y_full, f, self.ineqs, self.eqs, bound, self.box, self.box_only, self.settings
+                self.relax, y_full, f, self.ineqs, self.eqs, bound, self.box, self.box_only, self.settings,
+                self._jet(coefficients),
             )
         status, bound, success, source, safe = self._validate(raw, f, f_full, mins, bound, success, source, safe)
         cert = self._certificate(f, mins, ranks, flat, kind, bound, success, safe, min_eig, resid)
@@ -160,6 +162,16 @@ class Engine:
             raw.solver_status, raw.iterations, raw.primal_objective + q0, raw.dual_objective + q0,
             bound_source=source, moments=np.concatenate([[1.0], raw.y]),
         )
+
+    def _jet(self, coefficients):
+        """``x -> (f, grad, Hessian)`` of the objective (for the Newton polish of
+        unconstrained problems), or None when there are constraints."""
+        if self.ineqs or self.eqs or self.box is not None:
+            return None
+        if self._derivatives is None:
+            self._derivatives = DerivativeTable(self._sorted_support)
+        c = np.asarray(coefficients, dtype=float)[self._perm]
+        return lambda x: self._derivatives(c, x)
 
     def _validate(self, raw, f, f_full, mins, bound, success, source, safe):
         """Demote a dual value that a feasible point disproves; recertify global problems."""

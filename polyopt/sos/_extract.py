@@ -74,6 +74,12 @@ def _flat_order(relax, y_full, clique, dk, tol):
 def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng) -> np.ndarray | None:
     """Henrion-Lasserre atoms (r x len(clique)) of a flat moment matrix."""
     w, Q = np.linalg.eigh(M)
+    if r == 1:  # M ~ w m(x*) m(x*)^T: read x* off the top eigenvector (HL with pivot 1)
+        v = Q[:, -1]
+        first = {int(np.flatnonzero(row)[0]): i for i, row in enumerate(basis) if row.sum() == 1}
+        if basis[0].sum() == 0 and abs(v[0]) > 1e-8 * np.max(np.abs(v)) \
+                and all(int(c) in first for c in clique):
+            return (v[[first[int(c)] for c in clique]] / v[0])[None, :]
     V = Q[:, -r:] * np.sqrt(np.maximum(w[-r:], 0.0))
     low = np.flatnonzero(basis.sum(axis=1) < s)
     _, _, piv = sla.qr(V[low].T, pivoting=True, mode="economic")
@@ -119,9 +125,57 @@ def violation(x, ineqs, eqs) -> float:
     return max(v) if v else 0.0
 
 
-def polish(x0, f, ineqs, eqs, box, box_only):
-    """Local refinement: L-BFGS-B for box-only sets, SLSQP otherwise."""
+def newton(x0, jet, maxiter: int = 50) -> np.ndarray | None:
+    """Unconstrained minimisation by Newton's method with an Armijo line search.
+
+    ``jet(x) -> (f, grad, Hessian)``.  Where the Hessian is not positive definite a
+    multiple of the identity is added until it is (a descent direction), so every
+    step lowers f.  Stops when a full step changes x by ~rounding, or f stops
+    decreasing.  Returns None if the start is not finite.
+    """
+    x = np.asarray(x0, dtype=float).copy()
+    f, g, H = jet(x)
+    if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(H))):
+        return None
+    eye = np.eye(x.size)
+    for _ in range(maxiter):
+        shift, top = 0.0, max(1.0, float(np.max(np.abs(np.diag(H)))))
+        while True:
+            try:
+                L = np.linalg.cholesky(H + shift * eye)
+                break
+            except np.linalg.LinAlgError:
+                shift = max(2.0 * shift, 1e-12 * top)
+                if shift > 1e12 * top:
+                    return x
+        p = -sla.cho_solve((L, True), g, check_finite=False)
+        slope = float(g @ p)
+        if not np.isfinite(slope) or slope >= 0:
+            return x
+        if -slope <= 1e-16 * max(1.0, abs(f)):  # predicted decrease at rounding level
+            return x + p if np.all(np.isfinite(p)) else x
+        t = 1.0
+        while t > 1e-10:
+            fn, gn, Hn = jet(x + t * p)
+            if np.isfinite(fn) and fn <= f + 1e-4 * t * slope:
+                break
+            t *= 0.5
+        else:
+            return x
+        x, f_old, f, g, H = x + t * p, f, fn, gn, Hn
+        tiny = np.max(np.abs(t * p)) <= 1e-14 * max(1.0, float(np.max(np.abs(x))))
+        if tiny or f_old - f <= 1e-16 * max(1.0, abs(f)):
+            return x
+    return x
+
+
+def polish(x0, f, ineqs, eqs, box, box_only, jet=None):
+    """Local refinement: Newton without constraints (when ``jet(x) -> (f, grad,
+    Hessian)`` is given), L-BFGS-B for box-only sets, SLSQP otherwise."""
     x0 = np.asarray(x0, dtype=float)
+    if jet is not None and box is None and not ineqs and not eqs:
+        x = newton(x0, jet)
+        return x if x is not None and np.all(np.isfinite(x)) and f(x) <= f(x0) else x0
     if box is not None:
         x0 = np.clip(x0, box[0], box[1])
     if box_only:

@@ -294,6 +294,10 @@ class Polynomial:
         return Polynomial(exp, self._coef, nvars)
 
 
+#: Largest N m n evaluated by one gather of an (N, m, n) table (else a loop over variables).
+_GATHER_MAX = 1 << 16
+
+
 def monomial_values(exponents: np.ndarray, X: np.ndarray) -> np.ndarray:
     """Values of monomials ``x^e`` at points ``X``: shape (N, m).
 
@@ -302,13 +306,62 @@ def monomial_values(exponents: np.ndarray, X: np.ndarray) -> np.ndarray:
     """
     N, n = X.shape
     m = exponents.shape[0]
-    out = np.ones((N, m))
     if m == 0 or exponents.size == 0:
-        return out
+        return np.ones((N, m))
     top = int(exponents.max())
+    if N * m * n <= _GATHER_MAX:
+        # one power table and one gather: a few NumPy calls whatever n (small problems)
+        P = X[:, :, None] ** np.arange(top + 1)
+        return P[:, np.arange(n), exponents].prod(axis=2)
+    out = np.ones((N, m))
     used = np.flatnonzero(exponents.any(axis=0))
     ks = np.arange(top + 1)
     for i in used:
         pw = X[:, i : i + 1] ** ks[None, :]
         out *= pw[:, exponents[:, i]]
     return out
+
+
+class DerivativeTable:
+    """Value, gradient and Hessian of any polynomial on a fixed support, at one point.
+
+    Built once per support (e.g. an engine's objective support); the coefficients
+    come per call.  The supports of the first and second partial derivatives are
+    merged with the support into one table of monomials, evaluated once per call.
+
+    Parameters
+    ----------
+    exponents : ndarray of int, shape (m, n)
+        The support (distinct rows).
+    """
+
+    def __init__(self, exponents):
+        from ._monomials import table_and_positions
+
+        E = np.asarray(exponents, dtype=np.int64)
+        m, n = E.shape
+        gk, gi = np.nonzero(E > 0)  # d/dx_i of term k
+        Eg = E[gk].copy()
+        Eg[np.arange(gk.size), gi] -= 1
+        gf = E[gk, gi].astype(float)
+        t, hj = np.nonzero(Eg > 0)  # d/dx_j of that
+        Eh = Eg[t].copy()
+        Eh[np.arange(t.size), hj] -= 1
+        self.n, self.m = n, m
+        self.table, inv = table_and_positions(np.vstack([E, Eg, Eh]))
+        self._i0, self._ig, self._ih = inv[:m], inv[m:m + gk.size], inv[m + gk.size:]
+        self._gk, self._gi, self._gf = gk, gi, gf
+        self._hk, self._hij, self._hf = gk[t], gi[t] * n + hj, gf[t] * Eg[t, hj]
+
+    def __call__(self, coefficients, x) -> tuple[float, np.ndarray, np.ndarray]:
+        """``(f(x), grad f(x), Hessian f(x))`` for ``f = sum_k coefficients[k] x^E_k``."""
+        c = np.asarray(coefficients, dtype=float)
+        v = monomial_values(self.table, np.asarray(x, dtype=float).reshape(1, -1))[0]
+        n = self.n
+        g = np.bincount(self._gi, weights=c[self._gk] * self._gf * v[self._ig], minlength=n)
+        H = np.bincount(self._hij, weights=c[self._hk] * self._hf * v[self._ih], minlength=n * n)
+        return float(c @ v[self._i0]), g, H.reshape(n, n)
+
+    def value(self, coefficients, x) -> float:
+        v = monomial_values(self.table, np.asarray(x, dtype=float).reshape(1, -1))[0]
+        return float(np.asarray(coefficients, dtype=float) @ v[self._i0])

@@ -66,8 +66,9 @@ def _fallback_starts(relax, y_full, nvars):
     return starts
 
 
-def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts):
-    """Minimisers, per-clique ranks, flatness and the extraction kind."""
+def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts, jet=None):
+    """Minimisers, per-clique ranks, flatness and the extraction kind (``jet``: see
+    ``polish``)."""
     rng = np.random.default_rng(12345)
     dks = _clique_degrees(relax, ineqs, eqs)
     ranks, atoms, flat = [], [], True
@@ -81,7 +82,7 @@ def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts):
         cands = sorted(join_atoms(relax.nvars, relax.cliques, atoms), key=f)[:MAX_ATOMS]
         good = _accept(cands, f, ineqs, eqs, bound, opts) if opts.polish != "always" else []
         if opts.polish == "always" or (opts.polish == "auto" and len(good) < len(cands)):
-            cands = [polish(x, f, ineqs, eqs, box, box_only) for x in cands]
+            cands = [polish(x, f, ineqs, eqs, box, box_only, jet) for x in cands]
             good = _accept(cands, f, ineqs, eqs, bound, opts)
         if good:
             return good, ranks, True, "flat"
@@ -90,6 +91,6 @@ def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts):
         starts = [np.clip(x, box[0], box[1]) for x in starts]
     starts.sort(key=lambda x: (violation(x, ineqs, eqs) > opts.feas_tol, f(x)))
     if opts.polish != "never":
-        starts = [polish(x, f, ineqs, eqs, box, box_only) for x in starts[:MAX_POLISH]]
+        starts = [polish(x, f, ineqs, eqs, box, box_only, jet) for x in starts[:MAX_POLISH]]
         starts.sort(key=lambda x: (violation(x, ineqs, eqs) > opts.feas_tol, f(x)))
     return [starts[0]], ranks, False, "fallback"

@@ -71,6 +71,14 @@ class Relaxation:
         self.b = np.asarray(self.phi[:, 0].todense()).ravel()
 
     @property
+    def phi_t(self) -> sp.csr_matrix:
+        """``phi.T`` as CSR, built once (Gram entries to coefficients: ``phi_t @ z``)."""
+        hit = self.cache.get("phi_t")
+        if hit is None:
+            hit = self.cache["phi_t"] = self.phi.T.tocsr()
+        return hit
+
+    @property
     def psd_sizes(self) -> list[int]:
         return [blk.size for blk in self.blocks if blk.kind != "equality"]
 
