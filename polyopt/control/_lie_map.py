@@ -32,12 +32,13 @@ def lie_prediction_map(preset: models.Preset, delta_bar: float, order: int) -> C
     return CallableMap(6, 3, delta_bar, cm, value_and_jac, description=f"Lie series order {order}")
 
 
-def c_prediction_map(m: CallableMap, kernel: str = "auto"):
+def c_prediction_map(m: CallableMap, kernel: str = "auto", setting: str = "kernel"):
     """``(map, C kernel or None, kernel used)`` for a Lie map of :func:`lie_prediction_map`.
 
     ``kernel``: "numpy" keeps ``m``; "c" wraps the same generated expressions compiled
     to C (``polyopt.mpc.build_c_kernel``: one call for a batch of points, a few
-    microseconds each); "auto" is "c" when a C compiler is found.
+    microseconds each); "auto" is "c" when a C compiler is found.  ``setting`` names
+    the caller's setting in the error messages.
 
     Raises
     ------
@@ -45,8 +46,12 @@ def c_prediction_map(m: CallableMap, kernel: str = "auto"):
         If ``kernel`` is not one of :data:`KERNELS`, or is "c" without a C compiler.
     """
     if kernel not in KERNELS:
-        raise SettingsError(f"`kernel` must be one of {list(KERNELS)}, got {kernel!r}.")
-    if kernel == "numpy" or (kernel == "auto" and not mpc.c_compiler()):
+        raise SettingsError(f"`{setting}` must be one of {list(KERNELS)}, got {kernel!r}.")
+    have_cc = bool(mpc.c_compiler())
+    if kernel == "numpy" or (kernel == "auto" and not have_cc):
         return m, None, "numpy"
+    if not have_cc:
+        raise SettingsError(f"`{setting}` 'c' needs a C compiler (set $CC), none was found; "
+                            f"use {setting} 'numpy' or 'auto'.")
     k = mpc.build_c_kernel(m.fun.function.source, m.n_x, m.n_u)
     return CallableMap(m.n_x, m.n_u, m.delta, k, k.jac, description=f"{m.description} (C)"), k, "c"

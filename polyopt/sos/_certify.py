@@ -100,6 +100,14 @@ def _clip_psd(relax, zc: np.ndarray) -> float:
     return min_eig
 
 
+def clipped_residual(relax, z: np.ndarray, f_full: np.ndarray):
+    """``(zc, min_eig, r)``: z with every PSD block clipped to its PSD part, the smallest
+    eigenvalue before clipping, and the coefficient residual ``f_full - Phi^T zc``."""
+    zc = np.array(z, dtype=float)
+    min_eig = _clip_psd(relax, zc)
+    return zc, min_eig, f_full - relax.phi_t @ zc
+
+
 def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, float, float]:
     """Safe bound, smallest Gram eigenvalue and largest residual.
 
@@ -113,9 +121,7 @@ def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, fl
     box : (lo, hi) or None
         Variable bounds of the feasible set.
     """
-    zc = np.array(z, dtype=float)
-    min_eig = _clip_psd(relax, zc)
-    r = f_full - relax.phi_t @ zc
+    zc, min_eig, r = clipped_residual(relax, z, f_full)
     resid = float(np.max(np.abs(r[1:]))) if r.size > 1 else 0.0
     if box is None:
         return float("nan"), min_eig, resid
@@ -155,7 +161,7 @@ def _column_pivots(relax):
     return hit
 
 
-def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray) -> float:
+def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) -> float:
     """Safe bound without a box: absorb the residual into the Gram matrix, test PSD.
 
     When the corrected Gram matrix is singular (a minimiser is attained), lower
@@ -165,18 +171,18 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray) -> float:
     Each residual coefficient ``r_a`` is moved into one Gram entry ``(i, j)``
     with ``b_i + b_j = a`` so the identity ``f - lambda = m^T Z m`` holds
     exactly; the bound ``lambda`` stands only if the adjusted ``Z`` is PSD with
-    a margin over its rounding error. Single dense moment block only.
+    a margin over its rounding error. Single dense moment block only.  ``clipped``:
+    ``(zc, r)`` of :func:`clipped_residual` when already computed.
     """
     psd = [b for b in relax.blocks if b.kind != "equality"]
     if len(psd) != 1 or relax.nzero:
         return float("nan")
     blk = psd[0]
-    zc = np.array(z, dtype=float)
     sl = slice(blk.start, blk.start + blk.nrows)
-    Z = svec_to_mat(zc[sl], blk.size)
-    w, V = np.linalg.eigh(Z)
-    zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
-    r = f_full - relax.phi_t @ zc
+    if clipped is None:
+        zc, _, r = clipped_residual(relax, z, f_full)
+    else:
+        zc, r = np.array(clipped[0], dtype=float), clipped[1]
     prow, pval = _column_pivots(relax)
     nz = np.flatnonzero(r[1:] != 0) + 1
     if np.any(prow[nz] < 0):

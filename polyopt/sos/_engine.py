@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from ._certify import box_from_constraints, global_safe_bound, safe_bound
+from ._certify import box_from_constraints, clipped_residual, global_safe_bound, safe_bound
 from ._extract import violation
 from ._monomials import graded_order
 from ._poly import DerivativeTable, Polynomial
@@ -197,10 +197,11 @@ class Engine:
     def _safe(self, raw, f_full):
         if raw.status in _INFEASIBLE + _UNBOUNDED or not np.all(np.isfinite(raw.z)):
             return float("nan"), float("nan"), float("nan")
-        safe, min_eig, resid = safe_bound(self.relax, raw.z, f_full, self.box)
-        if self.box is None:
-            safe = global_safe_bound(self.relax, raw.z, f_full)
-        return safe, min_eig, resid
+        if self.box is not None:
+            return safe_bound(self.relax, raw.z, f_full, self.box)
+        zc, min_eig, r = clipped_residual(self.relax, raw.z, f_full)
+        resid = float(np.max(np.abs(r[1:]))) if r.size > 1 else 0.0
+        return global_safe_bound(self.relax, raw.z, f_full, (zc, r)), min_eig, resid
 
     def _bound(self, raw, q0, safe):
         """(bound, success, source): the dual value only from an accurate optimal solve."""

@@ -9,7 +9,7 @@ import experiments
 import models
 from polyopt.control import ControlContext, PolyNMPC, PolyNMPCSettings, build_controller
 from polyopt.errors import SettingsError, UnknownSettingError
-from polyopt.mpc import solve_nlp
+from polyopt.mpc import c_compiler, solve_nlp
 
 PAPER = models.preset("paper")
 
@@ -35,6 +35,7 @@ def test_registry_and_config_build_polynmpc():
     ({"D": 3}, r"`D` must be <= 2 with expansion = 'state'"),
     ({"r_weight": 0.0}, r"`r_weight` must be > 0"),
     ({"route": "qp"}, r"`route` must be one of \['sos', 'nlp'\], got 'qp'"),
+    ({"kernel": "fortran"}, r"`kernel` must be one of \['auto', 'c', 'numpy'\], got 'fortran'"),
 ])
 def test_bad_settings_give_one_clear_error(kw, match):
     with pytest.raises(SettingsError, match=match):
@@ -114,3 +115,24 @@ def test_truncation_about_the_previous_solution():
         nlp = solve_nlp(ctrl.ocp, q, ctrl.references(0.1 * k))
         np.testing.assert_allclose(plan.pieces[0][1], nlp.U[0], atol=1e-5)
         q = ctrl.ocp.map(q, plan.pieces[0][1])  # the prediction model as the plant
+
+
+@pytest.mark.skipif(not c_compiler(), reason="needs a C compiler")
+def test_c_and_numpy_kernels_give_the_same_step():
+    # the same generated expressions, evaluated in C or in NumPy: equal to rounding
+    q0 = models.Reference(models.exosystem(PAPER)).state(0.3) + np.array([3e-3, 1e-3, -2e-3, 0, 1e-3, 0])
+    c, n = _controller(u_max=np.inf, kernel="c"), _controller(u_max=np.inf, kernel="numpy")
+    assert (c.kernel, n.kernel) == ("c", "numpy")
+    pc, pn = c(0.3, q0), n(0.3, q0)
+    assert pc.info["kernel"] == "c" and pc.info["certified"] and pn.info["certified"]
+    np.testing.assert_allclose(pc.pieces[0][1], pn.pieces[0][1], atol=1e-9)
+    assert pc.info["lower_bound"] == pytest.approx(pn.info["lower_bound"], rel=1e-9)
+
+
+def test_c_kernel_without_a_compiler_is_a_clear_error(monkeypatch):
+    import polyopt.mpc as mpc
+
+    monkeypatch.setattr(mpc, "c_compiler", lambda: None)
+    with pytest.raises(SettingsError, match="needs a C compiler"):
+        _controller(kernel="c")
+    assert _controller(kernel="auto").kernel == "numpy"  # "auto" falls back

@@ -1,0 +1,75 @@
+"""Pieces of the SOS engine's post-processing: derivative tables, the Newton polish,
+rank-one atoms and monomial values, each against an independent computation."""
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from polyopt.sos import _poly
+from polyopt.sos._extract import hl_atoms, newton
+from polyopt.sos._poly import DerivativeTable, monomial_values
+
+
+def _random_polynomial(seed, n=4, terms=30, top=4):
+    rng = np.random.default_rng(seed)
+    E = np.unique(rng.integers(0, top, (terms, n)), axis=0)
+    return E, rng.normal(size=E.shape[0])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_derivative_table_matches_sympy(seed):
+    # SymPy differentiates the same polynomial symbolically (an independent route)
+    E, c = _random_polynomial(seed)
+    X = sp.symbols("x0:4")
+    F = sum(float(ci) * sp.prod([X[j] ** int(e[j]) for j in range(4)]) for ci, e in zip(c, E))
+    x = np.random.default_rng(seed + 10).normal(size=4)
+    sub = dict(zip(X, x))
+    f, g, H = DerivativeTable(E)(c, x)
+    assert f == pytest.approx(float(F.subs(sub)), rel=1e-13, abs=1e-13)
+    np.testing.assert_allclose(g, [float(sp.diff(F, v).subs(sub)) for v in X], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(H, [[float(sp.diff(F, a, b).subs(sub)) for b in X] for a in X],
+                               rtol=1e-12, atol=1e-12)
+    assert DerivativeTable(E).value(c, x) == pytest.approx(f, rel=1e-15)
+
+
+def test_monomial_values_gather_and_loop_agree_with_python_powers(monkeypatch):
+    E, _ = _random_polynomial(2, n=5, terms=40, top=5)
+    X = np.random.default_rng(3).normal(size=(3, 5))
+    expected = np.array([[np.prod([float(x[j]) ** int(e[j]) for j in range(5)]) for e in E] for x in X])
+    np.testing.assert_allclose(monomial_values(E, X), expected, rtol=1e-14)
+    monkeypatch.setattr(_poly, "_GATHER_MAX", 0)  # the loop over variables (large batches)
+    np.testing.assert_allclose(monomial_values(E, X), expected, rtol=1e-14)
+
+
+def test_newton_minimises_a_convex_quadratic_in_one_step_and_rosenbrock():
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(5, 5))
+    H, g = A @ A.T + np.eye(5), rng.normal(size=5)
+    calls = []
+
+    def quad(x):
+        calls.append(1)
+        return 0.5 * x @ H @ x + g @ x, H @ x + g, H
+
+    x = newton(np.zeros(5), quad)
+    np.testing.assert_allclose(x, -np.linalg.solve(H, g), rtol=1e-12)  # closed form
+    assert len(calls) <= 3
+
+    def rosen(x):  # minimiser (1, 1), the textbook value
+        a, b = x
+        f = (1 - a) ** 2 + 100 * (b - a * a) ** 2
+        gr = np.array([-2 * (1 - a) - 400 * a * (b - a * a), 200 * (b - a * a)])
+        He = np.array([[2 - 400 * (b - a * a) + 800 * a * a, -400 * a], [-400 * a, 200.0]])
+        return f, gr, He
+
+    np.testing.assert_allclose(newton(np.array([-1.2, 1.0]), rosen, maxiter=200), [1, 1], atol=1e-10)
+    assert newton(np.array([np.nan, 0.0]), rosen) is None
+
+
+def test_rank_one_atom_is_the_dirac_point():
+    # M_2 of the Dirac measure at x* is m(x*) m(x*)^T: its single atom is x* (closed form)
+    xs = np.array([0.3, -1.7])
+    basis = np.array([[0, 0], [1, 0], [0, 1], [2, 0], [1, 1], [0, 2]])
+    m = np.prod(xs[None, :] ** basis, axis=1)
+    atoms = hl_atoms(2.0 * np.outer(m, m), basis, 2, 1, np.array([0, 1]), np.random.default_rng(0))
+    np.testing.assert_allclose(atoms, [xs], rtol=1e-12)
