@@ -9,7 +9,10 @@ divergence criterion fires) with the compiled parametric SDP.  Per step:
   measured state, data update, SDP solve, SOS post-processing, extraction, rollout);
 - ``clarabel``: Clarabel's own solve time, the smaller of its reported ``solve_time``
   and the wall time of the ``solve()`` call (so the overhead below is not understated);
-- ``overhead = 1 - sum(clarabel) / sum(step)`` (issue 6 target: <= 20%).
+- ``overhead = 1 - sum(clarabel) / sum(step)`` (issue 6 target: <= 20%), over all steps
+  and over the re-solve steps alone (``overhead_resolve``: without the steps that compiled
+  the relaxation, i.e. the first solve of an unconstrained OCP and its rebuilds on a grown
+  support, whose compile time is reported apart as ``compile_s``).
 
 It also records the KPIs of scenarios 1-3 beside the paper's PolyNMPC rows, the size and
 solve time of one SDP against n_p and D (a state near the orbit, |u_i| <= 0.55), and
@@ -71,6 +74,8 @@ def run(label: str, scenario: str, overrides: dict) -> dict:
     own = np.array([min(i["clarabel_s"], i["sdp_wall_s"]) for i in inf])
     coef = np.array([i["coefficients_s"] for i in inf])
     post = np.array([i["sos_post_s"] for i in inf])
+    comp = np.array([i.get("compile_s", 0.0) for i in inf])
+    re = comp == 0  # steps that re-solved the compiled SDP (no first compile, no rebuild)
     out = {"scenario": scenario, "settings": overrides, "status": r.status, "reason": r.reason,
            "message": r.message, "steps": r.sim.steps,
            "metrics": {k: r.metrics[k] for k in ("e_rms", "ee_paper_hours", "final_error",
@@ -82,10 +87,17 @@ def run(label: str, scenario: str, overrides: dict) -> dict:
            "median_coefficients_ms": 1e3 * float(np.median(coef)),
            "median_sos_post_ms": 1e3 * float(np.median(post)),
            "overhead": float(1 - own.sum() / step.sum()),
+           "resolve_steps": int(re.sum()),
+           "overhead_resolve": float(1 - own[re].sum() / step[re].sum()),
+           "median_resolve_step_ms": 1e3 * float(np.median(step[re])),
+           "median_resolve_clarabel_ms": 1e3 * float(np.median(own[re])),
+           "compile_steps": int((~re).sum()), "compile_s": float(comp.sum()),
            "paper": PAPER[scenario]}
     print(f"{label:26s} {r.status:9s} {r.sim.steps:3d} steps  e_rms {out['metrics']['e_rms']:.4f}  "
           f"EE {out['metrics']['ee_paper_hours']:.3f}  step {out['median_step_ms']:7.1f} ms  "
-          f"clarabel {out['median_clarabel_ms']:7.1f} ms  overhead {100 * out['overhead']:5.1f}%  "
+          f"clarabel {out['median_clarabel_ms']:7.1f} ms  overhead {100 * out['overhead']:5.1f}% "
+          f"(re-solves {100 * out['overhead_resolve']:5.1f}%, {out['compile_steps']} compiling steps "
+          f"{out['compile_s']:.3f} s)  "
           f"certified {out['certified']}/{len(inf)}  fallbacks {out['fallbacks']}")
     return out
 

@@ -260,7 +260,8 @@ class PolyNMPC:
                 "truncated_cost": ex["truncated_cost"], "iterations": sol.iterations,
                 "solve_s": sol.solve_s, "clarabel_s": tm.get("solver", float("nan")),
                 "sdp_wall_s": tm.get("solve", float("nan")), "sos_post_s": tm.get("extract", float("nan")),
-                "coefficients_s": tm["coefficients"], "message": sol.message, "fallback": None}
+                "coefficients_s": tm["coefficients"], "compile_s": tm.get("compile", 0.0),
+                "message": sol.message, "fallback": None}
         if sol.success and ex["certified"] and np.all(np.isfinite(sol.U)):
             return sol.U, info
         extracted = sol.U if ex["extracted"] else None

@@ -232,6 +232,7 @@ class SOSRoute:
         self.scale = np.where(self._free, 1.0, mag)
         self._cons = _constraints(ocp, s.box_form, self.scale)
         self._mask, self.problem, self.rebuilds, self._qidx = None, None, 0, None
+        self._compile_s = 0.0  # compile time of the current solve (first solve, rebuilds)
         if self._cons:
             self._compile(np.ones(self.algebra.high.size, dtype=bool))
         self.build_s = time.perf_counter() - t0
@@ -252,7 +253,9 @@ class SOSRoute:
         if self._mask is None or np.any(need & ~self._mask):
             if self._mask is not None:
                 self.rebuilds += 1
+            t0 = time.perf_counter()
             self._compile(need if self._mask is None else need | self._mask)
+            self._compile_s += time.perf_counter() - t0
         return coef[self._mask]
 
     def prediction(self, q0, center=None) -> TruncatedPrediction:
@@ -277,6 +280,7 @@ class SOSRoute:
         vscale = np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
         # without constraints: divide by the cost of U = 0 (see the class notes)
         norm = float(coef[0]) if not self._cons and coef[0] > 1e-12 else 1.0
+        self._compile_s = 0.0
         values = self._template(coef * vscale / norm)  # may compile: before looking up the problem
         self.problem.update(values)
         res = self.problem.solve()
@@ -368,7 +372,7 @@ class SOSRoute:
         cert = res.certificate
         bound = float(res.bound) * norm if res.success else None
         times = dict(res.times)
-        times.update(coefficients=t1 - t0, route_total=time.perf_counter() - t0)
+        times.update(coefficients=t1 - t0, compile=self._compile_s, route_total=time.perf_counter() - t0)
         extra = {
             "certified": bool(cert.certified and extracted), "extracted": extracted,
             "truncated_cost": tval, "gap": (tval - bound) if bound is not None else float("nan"),
