@@ -130,8 +130,10 @@ def newton(x0, jet, maxiter: int = 50) -> np.ndarray | None:
 
     ``jet(x) -> (f, grad, Hessian)``.  Where the Hessian is not positive definite a
     multiple of the identity is added until it is (a descent direction), so every
-    step lowers f.  Stops when a full step changes x by ~rounding, or f stops
-    decreasing.  Returns None if the start is not finite.
+    step lowers f.  Stops when the predicted decrease ``-grad . p`` of the Newton
+    step p is at rounding level (that last step is taken unchecked: near a minimiser
+    it is the most accurate point), when a step changes x by ~rounding, or when f
+    stops decreasing.  Returns None if the start is not finite.
     """
     x = np.asarray(x0, dtype=float).copy()
     f, g, H = jet(x)
