@@ -108,7 +108,7 @@ class ProductTable:
             raise ValueError("the bases of a product must have the same number of variables.")
         ia, ib = np.nonzero(left.degrees[:, None] + right.degrees[None, :] <= out.degree)
         ic = out.find(left.exponents[ia] + right.exponents[ib])
-        self.ia, self.ib, self.left, self.right, self.out = ia, ib, left, right, out
+        self.ia, self.ib, self.ic, self.left, self.right, self.out = ia, ib, ic, left, right, out
         self._S = sp.csr_matrix((np.ones(ia.size), (ic, np.arange(ia.size))),
                                 shape=(out.size, ia.size))
 

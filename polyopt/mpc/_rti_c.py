@@ -25,6 +25,7 @@ import numpy as np
 
 from polyopt.errors import SettingsError, SolverError
 
+from ._poly_c import PREDICTION_C
 from ._rti_kernel import KERNEL_C
 
 __all__ = ["python_to_c", "build_c_kernel", "compile_library", "CKernel", "c_compiler"]
@@ -267,7 +268,7 @@ def build_c_kernel(source: str, n_x: int, n_u: int, *, function: str = "value_an
             f"`source` function {function!r} must take {n_x + n_u} scalars and return "
             f"{n_x * (1 + n_x + n_u)} values (F and [dF/dq dF/du]), got {n_in} and {n_out}.")
     code = (f"#define NX {n_x}\n#define NU {n_u}\n#include <math.h>\n#include <string.h>\n"
-            + body + KERNEL_C)
+            + body + KERNEL_C + PREDICTION_C)
     path, compile_s = compile_library(code, cache=cache)
     lib = ctypes.CDLL(str(path))
     _set_signatures(lib)

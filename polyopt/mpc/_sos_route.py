@@ -231,6 +231,7 @@ class SOSRoute:
         self._free = ~(np.isfinite(mag) & (mag > 0))
         self.scale = np.where(self._free, 1.0, mag)
         self._cons = _constraints(ocp, s.box_form, self.scale)
+        self._compiled = self._compiled_truncation()
         self._mask, self.problem, self.rebuilds, self._qidx = None, None, 0, None
         self._compile_s = 0.0  # compile time of the current solve (first solve, rebuilds)
         if self._cons:
@@ -258,12 +259,30 @@ class SOSRoute:
             self._compile_s += time.perf_counter() - t0
         return coef[self._mask]
 
+    def _compiled_truncation(self):
+        """The truncation in generated C when the map is a compiled kernel and D <= 2."""
+        lib = getattr(getattr(self.ocp.map, "fun", None), "lib", None)
+        if self.settings.D > 2 or lib is None or not hasattr(lib, "poly_truncation"):
+            return None
+        from ._poly_c import CompiledTruncation
+
+        return CompiledTruncation(lib, self.ocp, self.algebra, self.settings.fd_step)
+
+    @property
+    def compiled(self) -> bool:
+        """True when the prediction and cost about U = 0 are computed in generated C."""
+        return self._compiled is not None
+
     def prediction(self, q0, center=None) -> TruncatedPrediction:
         """The truncated prediction from q0 (about ``center``, zeros by default)."""
         return TruncatedPrediction.build(self.ocp, self.algebra, q0, center, self.settings.fd_step)
 
     def objective(self, q0, ref, center=None):
         """``(coefficients over algebra.high in U, prediction)`` of the truncated cost."""
+        if self._compiled is not None and (center is None or not np.any(np.asarray(center) != 0)):
+            nominal, coef, cost = self._compiled(q0, ref)
+            zero = np.zeros((self.ocp.n_p, self.ocp.n_u))
+            return cost, TruncatedPrediction(self.algebra, nominal, zero, coef)
         pred = self.prediction(q0, center)
         return pred.cost(self.ocp, ref), pred
 

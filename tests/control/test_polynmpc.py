@@ -119,14 +119,17 @@ def test_truncation_about_the_previous_solution():
 
 @pytest.mark.skipif(not c_compiler(), reason="needs a C compiler")
 def test_c_and_numpy_kernels_give_the_same_step():
-    # the same generated expressions, evaluated in C or in NumPy: equal to rounding
+    # the same generated expressions, evaluated in C (map and truncation) or in NumPy:
+    # the step agrees to rounding and the SDP's accuracy
     q0 = models.Reference(models.exosystem(PAPER)).state(0.3) + np.array([3e-3, 1e-3, -2e-3, 0, 1e-3, 0])
     c, n = _controller(u_max=np.inf, kernel="c"), _controller(u_max=np.inf, kernel="numpy")
-    assert (c.kernel, n.kernel) == ("c", "numpy")
+    assert (c.kernel, n.kernel) == ("c", "numpy") and c.route.compiled and not n.route.compiled
     pc, pn = c(0.3, q0), n(0.3, q0)
     assert pc.info["kernel"] == "c" and pc.info["certified"] and pn.info["certified"]
     np.testing.assert_allclose(pc.pieces[0][1], pn.pieces[0][1], atol=1e-9)
-    assert pc.info["lower_bound"] == pytest.approx(pn.info["lower_bound"], rel=1e-9)
+    # two SDP solves of data equal to rounding: bounds agree to the solver's accuracy
+    # (measured 2.9e-8 relative; 1e-6 is the engine's certification gap)
+    assert pc.info["lower_bound"] == pytest.approx(pn.info["lower_bound"], rel=1e-6)
 
 
 def test_c_kernel_without_a_compiler_is_a_clear_error(monkeypatch):

@@ -8,7 +8,7 @@ import pytest
 import models
 from polyopt import codegen, symbolic
 from polyopt.control import circular_prediction_map, polynomial_prediction_map
-from polyopt.mpc import PolyAlgebra, TrackingOCP, TruncatedPrediction
+from polyopt.mpc import PolyAlgebra, TrackingOCP, TruncatedPrediction, c_compiler
 
 P = models.preset("paper")
 DELTA = 0.1
@@ -91,3 +91,27 @@ def test_polynomial_model_is_the_taylor_polynomial_of_the_lie_map(d):
     sizes = np.geomspace(0.05, 0.005, 5)
     err = [np.abs(poly(L2 + e * w, e * v) - lie(L2 + e * w, e * v)).max() for e in sizes]
     assert np.polyfit(np.log(sizes), np.log(err), 1)[0] == pytest.approx(d + 1, abs=0.15)
+
+
+@pytest.mark.skipif(not c_compiler(), reason="needs a C compiler")
+@pytest.mark.parametrize("n_p, D", [(1, 2), (2, 2), (3, 2), (4, 1)])
+def test_compiled_truncation_equals_the_numpy_algebra(n_p, D):
+    # the generated-C truncation and cost against the NumPy polynomial algebra (an
+    # independent implementation of the same expansion, itself checked by the slope test)
+    from polyopt.control import ControlContext, PolyNMPC, PolyNMPCSettings
+
+    pr = models.preset("paper")
+    c = PolyNMPC(ControlContext(pr, 0.1, np.inf), PolyNMPCSettings(n_p=n_p, D=D, kernel="c"))
+    rt = c.route
+    assert rt.compiled
+    rng = np.random.default_rng(n_p + 10 * D)
+    orbit = models.Reference(models.exosystem(pr))
+    for t in rng.uniform(0, 3, 3):
+        q = orbit.state(t) + rng.normal(scale=1e-2, size=6)
+        ref = c.references(t)
+        cost, pred = rt.objective(q, ref)
+        ref_pred = TruncatedPrediction.build(rt.ocp, rt.algebra, q, None, rt.settings.fd_step)
+        np.testing.assert_allclose(pred.nominal, ref_pred.nominal, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(pred.coefficients, ref_pred.coefficients, rtol=0, atol=1e-14)
+        expect = ref_pred.cost(rt.ocp, ref)
+        np.testing.assert_allclose(cost, expect, rtol=0, atol=1e-14 * np.abs(expect).max())
