@@ -48,6 +48,8 @@ def monomial_values(x: np.ndarray, exponents: np.ndarray) -> np.ndarray:
     powers = np.ones(x.shape + (top + 1,))
     for k in range(1, top + 1):
         powers[..., k] = powers[..., k - 1] * x
+    if x.ndim == 1:  # one point: one gather, the product in the same variable order
+        return powers[np.arange(x.size), exponents].prod(axis=1)
     out = np.ones(x.shape[:-1] + (exponents.shape[0],))
     for j in range(exponents.shape[1]):
         out = out * powers[..., j, exponents[:, j]]

@@ -137,6 +137,10 @@ class CKernel:
     def jac(self, q, u):
         """(F, dF/dq, dF/du) at (q, u); leading dimensions broadcast (the map protocol)."""
         q, u = np.asarray(q, dtype=float), np.asarray(u, dtype=float)
+        if q.shape == (self.n_x,) and u.shape == (self.n_u,):  # one point: no broadcasting
+            F, A, B = np.empty(self.n_x), np.empty((self.n_x, self.n_x)), np.empty((self.n_x, self.n_u))
+            self.linearise(np.ascontiguousarray(q), np.ascontiguousarray(u)[None], F, A, B)
+            return F, A, B
         lead = np.broadcast_shapes(q.shape[:-1], u.shape[:-1])
         Q = np.ascontiguousarray(np.broadcast_to(q, lead + (self.n_x,)).reshape(-1, self.n_x))
         U = np.ascontiguousarray(np.broadcast_to(u, lead + (self.n_u,)).reshape(-1, self.n_u))

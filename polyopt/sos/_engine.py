@@ -147,8 +147,9 @@ class Engine:
                 self.relax, y_full, f, self.ineqs, self.eqs, bound, self.box, self.box_only, self.settings,
                 self._jet(coefficients),
             )
-        status, bound, success, source, safe = self._validate(raw, f, f_full, mins, bound, success, source, safe)
-        cert = self._certificate(f, mins, ranks, flat, kind, bound, success, safe, min_eig, resid)
+        fvals = np.array([f(x) for x in mins])  # the objective at the minimisers, once
+        status, bound, success, source, safe = self._validate(raw, f_full, fvals, bound, success, source, safe)
+        cert = self._certificate(mins, fvals, ranks, flat, kind, bound, success, safe, min_eig, resid)
         t_ex = time.perf_counter() - t0
         times = {"build": 0.0, "setup": 0.0, **(extra_times or {})}
         times.update(solve=raw.wall_time, solver=raw.solver_time, extract=t_ex)
@@ -173,18 +174,18 @@ class Engine:
         c = np.asarray(coefficients, dtype=float)[self._perm]
         return lambda x: self._derivatives(c, x)
 
-    def _validate(self, raw, f, f_full, mins, bound, success, source, safe):
+    def _validate(self, raw, f_full, fvals, bound, success, source, safe):
         """Demote a dual value that a feasible point disproves; recertify global problems."""
         status = raw.status
-        if source == "dual" and mins and min(f(x) for x in mins) < bound - self._slack(bound):
+        if source == "dual" and fvals.size and fvals.min() < bound - self._slack(bound):
             # A feasible point below the "optimal" dual value disproves it: the solve was inaccurate.
             status = Status.OPTIMAL_INACCURATE
             bound, source = (safe, "safe") if np.isfinite(safe) else (float("nan"), "none")
             success = bool(np.isfinite(bound))
         if source == "none" and self.box is None and status in _USABLE and self.settings.bound != "dual":
             value = raw.dual_objective + f_full[0]
-            if mins:
-                value = min(value, min(f(x) for x in mins))
+            if fvals.size:
+                value = min(value, float(fvals.min()))
             safe = recertify(self.relax, f_full, value)
             if np.isfinite(safe):
                 bound, source, success = safe, "safe", True
@@ -227,10 +228,9 @@ class Engine:
             return dual, True, "dual"
         return float("nan"), False, "none"
 
-    def _certificate(self, f, mins, ranks, flat, kind, bound, success, safe, min_eig, resid):
+    def _certificate(self, mins, fvals, ranks, flat, kind, bound, success, safe, min_eig, resid):
         if mins:
-            vals = np.array([f(x) for x in mins])
-            gap = float(vals.min() - bound) if np.isfinite(bound) else float("nan")
+            gap = float(fvals.min() - bound) if np.isfinite(bound) else float("nan")
             viol = float(max(violation(x, self.ineqs, self.eqs) for x in mins))
         else:
             gap = viol = float("nan")

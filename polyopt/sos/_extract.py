@@ -76,10 +76,12 @@ def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng) -> n
     w, Q = np.linalg.eigh(M)
     if r == 1:  # M ~ w m(x*) m(x*)^T: read x* off the top eigenvector (HL with pivot 1)
         v = Q[:, -1]
-        first = {int(np.flatnonzero(row)[0]): i for i, row in enumerate(basis) if row.sum() == 1}
-        if basis[0].sum() == 0 and abs(v[0]) > 1e-8 * np.max(np.abs(v)) \
-                and all(int(c) in first for c in clique):
-            return (v[[first[int(c)] for c in clique]] / v[0])[None, :]
+        deg1 = np.flatnonzero(basis.sum(axis=1) == 1)
+        at = np.full(basis.shape[1], -1)
+        at[np.argmax(basis[deg1], axis=1)] = deg1
+        rows = at[np.asarray(clique, dtype=np.int64)]
+        if basis[0].sum() == 0 and abs(v[0]) > 1e-8 * np.max(np.abs(v)) and np.all(rows >= 0):
+            return (v[rows] / v[0])[None, :]
     V = Q[:, -r:] * np.sqrt(np.maximum(w[-r:], 0.0))
     low = np.flatnonzero(basis.sum(axis=1) < s)
     _, _, piv = sla.qr(V[low].T, pivoting=True, mode="economic")
@@ -105,6 +107,10 @@ def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng) -> n
 
 def join_atoms(nvars, cliques, atoms, tol=1e-3, cap=256):
     """Full points whose restriction to every clique is one of that clique's atoms."""
+    if len(cliques) == 1:  # nothing to join
+        out = np.zeros((min(len(atoms[0]), cap), nvars))
+        out[:, cliques[0]] = atoms[0][:cap]
+        return list(out)
     partial = [(np.full(nvars, np.nan))]
     for c, A in zip(cliques, atoms, strict=False):
         nxt = []
@@ -125,12 +131,32 @@ def violation(x, ineqs, eqs) -> float:
     return max(v) if v else 0.0
 
 
+def _descent(H, g) -> np.ndarray | None:
+    """The Newton step -H^-1 g if it is a descent direction, else -(H + s I)^-1 g with
+    the smallest s = 1e-12 max|H_ii| 2^k that makes H + s I positive definite."""
+    try:
+        p = -np.linalg.solve(H, g)
+        if np.all(np.isfinite(p)) and g @ p < 0:
+            return p
+    except np.linalg.LinAlgError:
+        pass
+    eye, top, shift = np.eye(g.size), max(1.0, float(np.max(np.abs(np.diag(H))))), 0.0
+    while shift <= 1e12 * top:
+        try:
+            L = np.linalg.cholesky(H + shift * eye)
+        except np.linalg.LinAlgError:
+            shift = max(2.0 * shift, 1e-12 * top)
+            continue
+        return -sla.cho_solve((L, True), g, check_finite=False)
+    return None
+
+
 def newton(x0, jet, maxiter: int = 50) -> np.ndarray | None:
     """Unconstrained minimisation by Newton's method with an Armijo line search.
 
-    ``jet(x) -> (f, grad, Hessian)``.  Where the Hessian is not positive definite a
-    multiple of the identity is added until it is (a descent direction), so every
-    step lowers f.  Stops when the predicted decrease ``-grad . p`` of the Newton
+    ``jet(x) -> (f, grad, Hessian)``.  Where the Newton step is not a descent
+    direction a multiple of the identity is added to the Hessian until it is positive
+    definite, so every step lowers f.  Stops when the predicted decrease ``-grad . p`` of the Newton
     step p is at rounding level (that last step is taken unchecked: near a minimiser
     it is the most accurate point), when a step changes x by ~rounding, or when f
     stops decreasing.  Returns None if the start is not finite.
@@ -139,18 +165,10 @@ def newton(x0, jet, maxiter: int = 50) -> np.ndarray | None:
     f, g, H = jet(x)
     if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(H))):
         return None
-    eye = np.eye(x.size)
     for _ in range(maxiter):
-        shift, top = 0.0, max(1.0, float(np.max(np.abs(np.diag(H)))))
-        while True:
-            try:
-                L = np.linalg.cholesky(H + shift * eye)
-                break
-            except np.linalg.LinAlgError:
-                shift = max(2.0 * shift, 1e-12 * top)
-                if shift > 1e12 * top:
-                    return x
-        p = -sla.cho_solve((L, True), g, check_finite=False)
+        p = _descent(H, g)
+        if p is None:
+            return x
         slope = float(g @ p)
         if not np.isfinite(slope) or slope >= 0:
             return x
