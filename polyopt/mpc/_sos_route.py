@@ -296,7 +296,7 @@ class SOSRoute:
             return self._failed(pred, q0, ref, t0, "non-finite cost coefficients (the "
                                 "prediction overflowed); nothing was solved")
         scale = self._solve_scale(coef)
-        vscale = np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
+        vscale = 1.0 if np.all(scale == 1.0) else np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
         # without constraints: divide by the cost of U = 0 (see the class notes)
         norm = float(coef[0]) if not self._cons and coef[0] > 1e-12 else 1.0
         self._compile_s = 0.0

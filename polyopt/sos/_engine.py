@@ -72,6 +72,32 @@ def _box_only(nvars, ineqs, eqs, box):
     return all(g.variables_used().size == 1 and g.degree <= 2 for g in ineqs)
 
 
+class _Memo:
+    """A polynomial that remembers its values at the last few points (post-processing
+    evaluates the objective at the same minimiser several times); other attributes
+    are the polynomial's."""
+
+    __slots__ = ("_p", "_seen")
+
+    def __init__(self, p: Polynomial):
+        self._p, self._seen = p, {}
+
+    def __call__(self, x):
+        x = np.asarray(x, dtype=float)
+        if x.ndim != 1:
+            return self._p(x)
+        key = x.tobytes()
+        v = self._seen.get(key)
+        if v is None:
+            if len(self._seen) >= 64:
+                self._seen.clear()
+            v = self._seen[key] = self._p(x)
+        return v
+
+    def __getattr__(self, name):
+        return getattr(self._p, name)
+
+
 class Engine:
     """Relaxation data and a solver set up once for a fixed objective support.
 
@@ -136,7 +162,7 @@ class Engine:
 
     def _finish(self, raw, coefficients, q, q0, t0, extra_times):
         """Safe bound, extraction, certificate and the result."""
-        f = Polynomial.from_canonical(self._sorted_support, coefficients[self._perm])
+        f = _Memo(Polynomial.from_canonical(self._sorted_support, coefficients[self._perm]))
         f_full = np.concatenate([[q0], q])
         safe, min_eig, resid = self._safe(raw, f_full)
         bound, success, source = self._bound(raw, q0, safe)
@@ -171,8 +197,7 @@ class Engine:
             return None
         if self._derivatives is None:
             self._derivatives = DerivativeTable(self._sorted_support)
-        c = np.asarray(coefficients, dtype=float)[self._perm]
-        return lambda x: self._derivatives(c, x)
+        return self._derivatives.bind(np.asarray(coefficients, dtype=float)[self._perm])
 
     def _validate(self, raw, f_full, fvals, bound, success, source, safe):
         """Demote a dual value that a feasible point disproves; recertify global problems."""

@@ -45,15 +45,16 @@ def moment_matrix(relax, y_full, clique, s):
     return M, basis
 
 
-def numerical_rank(M: np.ndarray, tol: float) -> int:
-    """Number of eigenvalues above ``tol`` times the largest."""
-    w = np.linalg.eigvalsh(M)
+def numerical_rank(M: np.ndarray, tol: float, w: np.ndarray | None = None) -> int:
+    """Number of eigenvalues above ``tol`` times the largest (``w``: M's eigenvalues, if known)."""
+    w = np.linalg.eigvalsh(M) if w is None else w
     top = max(w[-1], 1e-300)
     return int(np.sum(w > tol * top))
 
 
 def _flat_order(relax, y_full, clique, dk, tol):
-    """(s, rank, M_s, basis) for the largest flat s, or (None, rank, None, None).
+    """(s, rank, M_s, basis, eigh(M_s)) for the largest flat s, or (None, rank, None,
+    None, None).
 
     Uses the largest ``t <= d`` whose full moment matrix ``M_t`` is available
     (a Newton-reduced or term-sparse basis may lack some moments).
@@ -63,17 +64,20 @@ def _flat_order(relax, y_full, clique, dk, tol):
         M, basis = moment_matrix(relax, y_full, clique, s)
         if M is None:
             break
-        mats[s] = (numerical_rank(M, tol) if s else 1, M, basis)
+        eig = np.linalg.eigh(M) if s else None
+        mats[s] = (numerical_rank(M, tol, eig[0]) if s else 1, M, basis, eig)
     top = max(mats) if mats else -1
     for s in range(top, dk - 1, -1):
         if s - dk >= 0 and mats[s][0] == mats[s - dk][0]:
-            return s, mats[s][0], mats[s][1], mats[s][2]
-    return None, (mats[top][0] if top >= 1 else -1), None, None
+            return (s,) + mats[s]
+    return None, (mats[top][0] if top >= 1 else -1), None, None, None
 
 
-def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng) -> np.ndarray | None:
-    """Henrion-Lasserre atoms (r x len(clique)) of a flat moment matrix."""
-    w, Q = np.linalg.eigh(M)
+def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng, eig=None
+             ) -> np.ndarray | None:
+    """Henrion-Lasserre atoms (r x len(clique)) of a flat moment matrix (``eig``:
+    ``np.linalg.eigh(M)`` if already computed; ``rng`` is used only when r > 1)."""
+    w, Q = np.linalg.eigh(M) if eig is None else eig
     if r == 1:  # M ~ w m(x*) m(x*)^T: read x* off the top eigenvector (HL with pivot 1)
         v = Q[:, -1]
         deg1 = np.flatnonzero(basis.sum(axis=1) == 1)

@@ -355,12 +355,22 @@ class DerivativeTable:
 
     def __call__(self, coefficients, x) -> tuple[float, np.ndarray, np.ndarray]:
         """``(f(x), grad f(x), Hessian f(x))`` for ``f = sum_k coefficients[k] x^E_k``."""
+        return self.bind(coefficients)(x)
+
+    def bind(self, coefficients):
+        """``x -> (f(x), grad f(x), Hessian f(x))`` for fixed coefficients (the
+        coefficient products are formed once)."""
         c = np.asarray(coefficients, dtype=float)
-        v = monomial_values(self.table, np.asarray(x, dtype=float).reshape(1, -1))[0]
-        n = self.n
-        g = np.bincount(self._gi, weights=c[self._gk] * self._gf * v[self._ig], minlength=n)
-        H = np.bincount(self._hij, weights=c[self._hk] * self._hf * v[self._ih], minlength=n * n)
-        return float(c @ v[self._i0]), g, H.reshape(n, n)
+        cg, ch, n = c[self._gk] * self._gf, c[self._hk] * self._hf, self.n
+        table, i0, ig, ih, gi, hij = self.table, self._i0, self._ig, self._ih, self._gi, self._hij
+
+        def jet(x):
+            v = monomial_values(table, np.asarray(x, dtype=float).reshape(1, -1))[0]
+            g = np.bincount(gi, weights=cg * v[ig], minlength=n)
+            H = np.bincount(hij, weights=ch * v[ih], minlength=n * n)
+            return float(c @ v[i0]), g, H.reshape(n, n)
+
+        return jet
 
     def value(self, coefficients, x) -> float:
         v = monomial_values(self.table, np.asarray(x, dtype=float).reshape(1, -1))[0]

@@ -66,16 +66,29 @@ def _fallback_starts(relax, y_full, nvars):
     return starts
 
 
+class _LazyRng:
+    """``np.random.default_rng(seed).uniform``, the generator made on first use (most
+    extractions are rank one and draw nothing)."""
+
+    def __init__(self, seed: int):
+        self._seed, self._rng = seed, None
+
+    def uniform(self, *args, **kwargs):
+        if self._rng is None:
+            self._rng = np.random.default_rng(self._seed)
+        return self._rng.uniform(*args, **kwargs)
+
+
 def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts, jet=None):
     """Minimisers, per-clique ranks, flatness and the extraction kind (``jet``: see
     ``polish``)."""
-    rng = np.random.default_rng(12345)
+    rng = _LazyRng(12345)
     dks = _clique_degrees(relax, ineqs, eqs)
     ranks, atoms, flat = [], [], True
     for c, dk in zip(relax.cliques, dks, strict=False):
-        s, r, M, basis = _flat_order(relax, y_full, c, dk, opts.rank_tol)
+        s, r, M, basis, eig = _flat_order(relax, y_full, c, dk, opts.rank_tol)
         ranks.append(r)
-        A = hl_atoms(M, basis, s, r, c, rng) if s is not None else None
+        A = hl_atoms(M, basis, s, r, c, rng, eig) if s is not None else None
         flat = flat and A is not None
         atoms.append(A)
     if flat:
