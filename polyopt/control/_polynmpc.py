@@ -111,10 +111,10 @@ class PolyNMPCSettings:
         failed polish falls back to the previous solution, then to zero.
     nlp_solver, max_iter : NLP settings of the polish and of ``route = "nlp"``.
     kernel : {"auto", "c", "numpy"}
-        Where the Lie map's values and Jacobians are computed for ``expansion =
-        "state"``: generated C (the same expressions; one call per batch of
-        points), the generated NumPy code, or "auto" (C when a compiler is found).
-        Results agree to rounding; C takes ~2 ms off a scenario-1 step.
+        Where the Lie map and, for D <= 2, the whole truncated prediction and cost are
+        computed for ``expansion = "state"``: generated C (the same expressions and the
+        same algebra), NumPy, or "auto" (C when a compiler is found).  The two agree to
+        rounding (1e-14); C takes ~2.5 ms off a scenario-1 step (benchmarks/RESULTS.md).
     tol : float, optional
         SOS solver tolerance (default: 1e-8 with a box, 1e-9 without; see
         ``polyopt.mpc.SOSRouteSettings``).
