@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import warnings
+
 import models
 from polyopt import mpc
 from polyopt.codegen import compile_spec
-from polyopt.errors import SettingsError
+from polyopt.errors import SettingsError, SolverError
 from polyopt.mpc import CallableMap
 from polyopt.symbolic import MapSpec
 
@@ -38,12 +40,15 @@ def c_prediction_map(m: CallableMap, kernel: str = "auto", setting: str = "kerne
     ``kernel``: "numpy" keeps ``m``; "c" wraps the same generated expressions compiled
     to C (``polyopt.mpc.build_c_kernel``: one call for a batch of points, a few
     microseconds each); "auto" is "c" when a C compiler is found.  ``setting`` names
-    the caller's setting in the error messages.
+    the caller's setting in the error messages.  With "auto", a compiler that fails
+    gives a warning and the NumPy map.
 
     Raises
     ------
     SettingsError
         If ``kernel`` is not one of :data:`KERNELS`, or is "c" without a C compiler.
+    SolverError
+        If ``kernel`` is "c" and the compiler fails (its message is kept).
     """
     if kernel not in KERNELS:
         raise SettingsError(f"`{setting}` must be one of {list(KERNELS)}, got {kernel!r}.")
@@ -53,5 +58,12 @@ def c_prediction_map(m: CallableMap, kernel: str = "auto", setting: str = "kerne
     if not have_cc:
         raise SettingsError(f"`{setting}` 'c' needs a C compiler (set $CC), none was found; "
                             f"use {setting} 'numpy' or 'auto'.")
-    k = mpc.build_c_kernel(m.fun.function.source, m.n_x, m.n_u)
+    try:
+        k = mpc.build_c_kernel(m.fun.function.source, m.n_x, m.n_u)
+    except SolverError as err:  # the compiler is there but failed
+        if kernel == "c":
+            raise
+        warnings.warn(f"`{setting}` 'auto': compiling the generated C failed "
+                      f"({str(err)[:300]}); using NumPy.", RuntimeWarning, stacklevel=3)
+        return m, None, "numpy"
     return CallableMap(m.n_x, m.n_u, m.delta, k, k.jac, description=f"{m.description} (C)"), k, "c"

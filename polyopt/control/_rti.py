@@ -207,7 +207,7 @@ def rti_prediction(context: ControlContext, s: RTIMPCSettings):
         raise SettingsError(f"`route` 'c' supports `prediction` 'lie' only, got {s.prediction!r}.")
     from ._lie_map import c_prediction_map
 
-    return c_prediction_map(m, "c", setting="route")
+    return c_prediction_map(m, s.route, setting="route")
 
 
 def compiled_planner(planner: MRPlanner):

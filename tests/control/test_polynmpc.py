@@ -139,3 +139,18 @@ def test_c_kernel_without_a_compiler_is_a_clear_error(monkeypatch):
     with pytest.raises(SettingsError, match="needs a C compiler"):
         _controller(kernel="c")
     assert _controller(kernel="auto").kernel == "numpy"  # "auto" falls back
+
+
+def test_failing_compiler_falls_back_under_auto_and_raises_under_c(monkeypatch):
+    import polyopt.mpc as mpc
+    from polyopt.errors import SolverError
+
+    def broken(*args, **kwargs):
+        raise SolverError("compiling generated C failed", status="1", solver_message="cc: fatal error")
+
+    monkeypatch.setattr(mpc, "c_compiler", lambda: "/usr/bin/cc")
+    monkeypatch.setattr(mpc, "build_c_kernel", broken)
+    with pytest.warns(RuntimeWarning, match="`kernel` 'auto': compiling the generated C failed.*fatal error"):
+        assert _controller(kernel="auto").kernel == "numpy"
+    with pytest.raises(SolverError, match="compiling generated C failed"):
+        _controller(kernel="c")
