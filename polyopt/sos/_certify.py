@@ -191,12 +191,23 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) ->
     row00 = blk.start  # entry (0, 0): the constant basis monomial times itself
     if np.any(blk.basis[0] != 0):
         return float("nan")
-    scale = max(1.0, abs(float((f_full - relax.phi_t @ zc)[0])))
+    row0 = _constant_row(relax)  # the constant coefficient of Phi^T z is row0 @ z
+    lam0 = float(f_full[0] - row0 @ zc)
+    scale = max(1.0, abs(lam0))
+    Z0 = svec_to_mat(zc[sl], blk.size)  # entry (0, 0) is svec entry row00 (unscaled)
+    top = float(np.max(np.abs(Z0)))
     for eps in (0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3):
-        trial = zc.copy()
-        trial[row00] += eps * scale
-        Z = svec_to_mat(trial[sl], blk.size)
-        margin = 1e-13 * blk.size * max(1.0, float(np.max(np.abs(Z))))
+        Z = Z0.copy()
+        Z[0, 0] += eps * scale
+        margin = 1e-13 * blk.size * max(1.0, top, abs(Z[0, 0]))
         if np.linalg.eigvalsh(Z)[0] >= margin:
-            return float((f_full - relax.phi_t @ trial)[0])
+            return lam0 - float(row0[row00]) * eps * scale
     return float("nan")
+
+
+def _constant_row(relax) -> np.ndarray:
+    """Row 0 of Phi^T (the constant coefficient), dense, cached on the relaxation."""
+    hit = relax.cache.get("constant_row")
+    if hit is None:
+        hit = relax.cache["constant_row"] = relax.phi_t[[0]].toarray().ravel()
+    return hit
