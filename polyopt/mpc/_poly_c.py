@@ -28,8 +28,8 @@ PREDICTION_C = r"""
    tables: pos/pj/pl/phalf place the degree-2 Taylor terms (step basis, pj <= pl);
    par_k/par_p/par_j: step monomial k = monomial p times variable j (degree >= 2);
    mul_a/b/c: truncated product of two low-basis polynomials (out[c] += a[i] b[j]);
-   sq_a/b/c: the same onto the high basis.  work: >= NJ*(1+NX)*(2*NJ+1) + Ns*Nl +
-   NX*Ns + 2*NX*Nl doubles. */
+   sq_a/b/c: the same onto the high basis.  work: >= NX*(1+NJ)*(2*NJ+1) + Ns*Nl +
+   NX*Ns + 2*NX*Nl doubles (map outputs, monomials, T, dq, residual rows). */
 void poly_truncation(int n_p, int Nl, int Ns, int Nh, int NY, double h, const double *q0,
                      int n_pos, const int *pos, const int *pj, const int *pl, const double *phalf,
                      int n_par, const int *par_k, const int *par_p, const int *par_j,
@@ -158,7 +158,7 @@ class CompiledTruncation:
         if algebra.degree > 2:
             raise ValueError("the compiled truncation supports D <= 2.")
         nx, nu, al = ocp.n_x, ocp.n_u, algebra
-        self.n_p, self.nx, self.nu, self.al = ocp.n_p, nx, nu, al
+        self.n_p, self.nx, self.al = ocp.n_p, nx, al
         self.ny = ocp.C.shape[0]
         _, pos, pj, pl, half = _quadratic_layout(nx + nu, al.degree)
         par = np.array(al.parents, dtype=np.int64).reshape(-1, 3)
@@ -170,8 +170,10 @@ class CompiledTruncation:
         self._coords = _f64(al.coords)
         self._C, self._LQ, self._LR = _f64(ocp.C), _f64(_sqrt_psd(ocp.Q)), _f64(_sqrt_psd(ocp.R))
         nj, no = nx + nu, nx * (1 + nx + nu)
+        if self.ny > nx:
+            raise ValueError("the compiled truncation needs C with at most n_x rows.")
         self._work = np.empty((2 * nj + 1) * no + al.step.size * al.low.size
-                              + nx * al.step.size + 2 * nx * al.low.size + self.ny * al.low.size)
+                              + nx * al.step.size + 2 * nx * al.low.size)
         self._fn = lib.poly_truncation
         self._fn.restype = None
         t = self._tables

@@ -124,21 +124,23 @@ class PolynomialStepMap:
 
 
 def _jac_points(m, Z: np.ndarray):
-    """dF/dz = [A B] at the rows of Z (one batched call when the map broadcasts)."""
+    """``(F, dF/dz = [A B])`` at the rows of Z (one batched call when the map broadcasts)."""
     nx = m.n_x
     try:
-        _, A, B = m.jac(Z[:, :nx], Z[:, nx:])
+        F, A, B = m.jac(Z[:, :nx], Z[:, nx:])
         J = np.concatenate([np.asarray(A), np.asarray(B)], axis=-1)
         if J.shape == (Z.shape[0], nx, Z.shape[1]):
-            return J
+            return np.asarray(F), J
     except (ValueError, TypeError, IndexError):
         pass
-    return np.stack([np.hstack(m.jac(z[:nx], z[nx:])[1:]) for z in Z])
+    rows = [m.jac(z[:nx], z[nx:]) for z in Z]
+    return np.stack([r[0] for r in rows]), np.stack([np.hstack(r[1:]) for r in rows])
 
 
 def _fd_hessian(m, q, u, h: float, directions):
-    """``(J, H)``: dF/dz at z = (q, u) and the (n_x, n, n) second derivatives of F in z
-    by central differences of jac (one batched call for z and the 2 |directions| points).
+    """``(F, J, H)``: F and dF/dz at z = (q, u) and the (n_x, n, n) second derivatives of
+    F in z by central differences of jac (one batched call for z and the 2 |directions|
+    points).
 
     Only the columns ``directions`` are differenced (the others stay zero): the first
     step of a horizon starts from the given state, where only u moves.
@@ -150,8 +152,8 @@ def _fd_hessian(m, q, u, h: float, directions):
     Z = np.repeat(z[None, :], 2 * d.size + 1, axis=0)
     Z[np.arange(d.size), d] += steps
     Z[d.size + np.arange(d.size), d] -= steps
-    J = _jac_points(m, Z)
-    J0, J = J[-1], J[:-1]
+    F, J = _jac_points(m, Z)
+    F0, J0, J = F[-1], J[-1], J[:-1]
     H = np.zeros((nx, n, n))
     H[:, :, d] = np.moveaxis((J[: d.size] - J[d.size:]) / (2 * steps[:, None, None]), 0, -1)
     # symmetrise where both directions were differenced, else take the differenced side
@@ -159,7 +161,7 @@ def _fd_hessian(m, q, u, h: float, directions):
     both[d] = True
     Ht = H.transpose(0, 2, 1)
     sym = both[:, None] & both[None, :]
-    return J0, np.where(sym[None], 0.5 * (H + Ht), np.where(both[None, None, :], H, Ht))
+    return F0, J0, np.where(sym[None], 0.5 * (H + Ht), np.where(both[None, None, :], H, Ht))
 
 
 def map_taylor(m, q, u, degree: int, *, fd_step: float = FD_STEP, directions=None):
@@ -191,13 +193,13 @@ def map_taylor(m, q, u, degree: int, *, fd_step: float = FD_STEP, directions=Non
         )
     basis, pos, j, l, half = _quadratic_layout(m.n_x + m.n_u, degree)
     C = np.zeros((m.n_x, basis.size))
-    C[:, 0] = m(q, u)
     if degree == 2:
         dirs = np.arange(m.n_x + m.n_u) if directions is None else directions
-        C[:, 1: 1 + m.n_x + m.n_u], H = _fd_hessian(m, q, u, fd_step, dirs)
+        C[:, 0], C[:, 1: 1 + m.n_x + m.n_u], H = _fd_hessian(m, q, u, fd_step, dirs)
         C[:, pos] = H[:, j, l] * half
     else:
-        C[:, 1: 1 + m.n_x + m.n_u] = np.hstack(m.jac(q, u)[1:])
+        F, A, B = m.jac(q, u)
+        C[:, 0], C[:, 1: 1 + m.n_x + m.n_u] = F, np.hstack([A, B])
     return basis, C
 
 

@@ -262,7 +262,8 @@ class SOSRoute:
     def _compiled_truncation(self):
         """The truncation in generated C when the map is a compiled kernel and D <= 2."""
         lib = getattr(getattr(self.ocp.map, "fun", None), "lib", None)
-        if self.settings.D > 2 or lib is None or not hasattr(lib, "poly_truncation"):
+        if self.settings.D > 2 or self.ocp.C.shape[0] > self.ocp.n_x or lib is None \
+                or not hasattr(lib, "poly_truncation"):
             return None
         from ._poly_c import CompiledTruncation
 

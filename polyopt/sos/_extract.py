@@ -160,10 +160,10 @@ def newton(x0, jet, maxiter: int = 50) -> np.ndarray | None:
 
     ``jet(x) -> (f, grad, Hessian)``.  Where the Newton step is not a descent
     direction a multiple of the identity is added to the Hessian until it is positive
-    definite, so every step lowers f.  Stops when the predicted decrease ``-grad . p`` of the Newton
-    step p is at rounding level (that last step is taken unchecked: near a minimiser
-    it is the most accurate point), when a step changes x by ~rounding, or when f
-    stops decreasing.  Returns None if the start is not finite.
+    definite, so every step lowers f.  Stops when the predicted decrease ``-grad . p``
+    of the Newton step p is at rounding level (that last step is taken unchecked: near
+    a minimiser it is the most accurate point), when a step changes x by ~rounding, or
+    when f stops decreasing.  Returns None if the start is not finite.
     """
     x = np.asarray(x0, dtype=float).copy()
     f, g, H = jet(x)

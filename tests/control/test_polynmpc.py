@@ -148,7 +148,7 @@ def test_failing_compiler_falls_back_under_auto_and_raises_under_c(monkeypatch):
     def broken(*args, **kwargs):
         raise SolverError("compiling generated C failed", status="1", solver_message="cc: fatal error")
 
-    monkeypatch.setattr(mpc, "c_compiler", lambda: "/usr/bin/cc")
+    monkeypatch.setattr(mpc, "c_compiler", lambda: "cc")
     monkeypatch.setattr(mpc, "build_c_kernel", broken)
     with pytest.warns(RuntimeWarning, match="`kernel` 'auto': compiling the generated C failed.*fatal error"):
         assert _controller(kernel="auto").kernel == "numpy"
