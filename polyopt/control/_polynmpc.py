@@ -262,7 +262,7 @@ class PolyNMPC:
                 "sdp_wall_s": tm.get("solve", float("nan")), "sos_post_s": tm.get("extract", float("nan")),
                 "coefficients_s": tm["coefficients"], "compile_s": tm.get("compile", 0.0),
                 "message": sol.message, "fallback": None}
-        if sol.success and ex["certified"] and np.all(np.isfinite(sol.U)):
+        if sol.success and ex["certified"] and np.isfinite(sol.U).all():
             return sol.U, info
         extracted = sol.U if ex["extracted"] else None
         U, info["fallback"], info["fallback_status"] = self._fallback(q, ref, extracted)
@@ -281,7 +281,7 @@ class PolyNMPC:
                 "cost": best.cost,
                 "iterations": best.iterations, "solve_s": best.solve_s, "message": best.message,
                 "starts": tried, "fallback": None}
-        if best.success and np.all(np.isfinite(best.U)):
+        if best.success and np.isfinite(best.U).all():
             return best.U, info
         U, info["fallback"], info["fallback_status"] = self._fallback(q, ref, None, polish=False)
         return U, info

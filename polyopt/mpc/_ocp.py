@@ -116,10 +116,10 @@ class TrackingOCP:
         U = np.asarray(U, float).reshape(self.n_p, self.n_u)
         X = self.rollout(q0, U) if X is None else X
         E = X @ self.C.T - np.asarray(ref, float).reshape(self.n_p, -1)
-        return float(np.einsum("ij,jk,ik->", E, self.Q, E) + np.einsum("ij,jk,ik->", U, self.R, U))
+        return float(((E @ self.Q) * E).sum() + ((U @ self.R) * U).sum())
 
     def clip(self, U: np.ndarray) -> np.ndarray:
-        return np.clip(np.asarray(U, float).reshape(self.n_p, self.n_u), self.lb, self.ub)
+        return np.minimum(np.maximum(np.asarray(U, float).reshape(self.n_p, self.n_u), self.lb), self.ub)
 
 
 @dataclass(frozen=True, eq=False)

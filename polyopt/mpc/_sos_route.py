@@ -152,7 +152,7 @@ def box_matrix(n_p: int, lb, ub) -> np.ndarray:
     n_p = _int(n_p, "n_p", 1)
     lb, ub = np.atleast_1d(np.asarray(lb, float)), np.atleast_1d(np.asarray(ub, float))
     lb, ub = np.broadcast_arrays(lb, ub)
-    if np.any(np.isnan(lb)) or np.any(np.isnan(ub)) or np.any(lb > ub):
+    if np.isnan(lb).any() or np.isnan(ub).any() or np.any(lb > ub):
         raise SettingsError(f"the box must have lb <= ub, got lb = {lb.tolist()}, ub = {ub.tolist()}.")
     nu = lb.size
     rows = []
@@ -229,6 +229,7 @@ class SOSRoute:
         self.algebra = PolyAlgebra(ocp.n_p, ocp.n_x, ocp.n_u, s.D)
         mag = np.tile(np.maximum(np.abs(ocp.lb), np.abs(ocp.ub)), ocp.n_p)
         self._free = ~(np.isfinite(mag) & (mag > 0))
+        self._any_free = bool(self._free.any())
         self.scale = np.where(self._free, 1.0, mag)
         self._cons = _constraints(ocp, s.box_form, self.scale)
         self._compiled = self._compiled_truncation()
@@ -249,9 +250,10 @@ class SOSRoute:
         """The coefficients on the compiled support (compiling it first if needed)."""
         if self._cons and self._mask is not None:
             return coef[self._mask]
-        need = np.abs(coef) > SUPPORT_TOL * max(1e-300, float(np.abs(coef).max()))
+        a = np.abs(coef)
+        need = a > SUPPORT_TOL * max(1e-300, float(a.max()))
         need[0] = True
-        if self._mask is None or np.any(need & ~self._mask):
+        if self._mask is None or (need > self._mask).any():
             if self._mask is not None:
                 self.rebuilds += 1
             t0 = time.perf_counter()
@@ -293,11 +295,11 @@ class SOSRoute:
         with np.errstate(all="ignore"):
             coef, pred = self.objective(q0, ref, center)
         t1 = time.perf_counter()
-        if not np.all(np.isfinite(coef)):
+        if not np.isfinite(coef).all():
             return self._failed(pred, q0, ref, t0, "non-finite cost coefficients (the "
                                 "prediction overflowed); nothing was solved")
         scale = self._solve_scale(coef)
-        vscale = 1.0 if np.all(scale == 1.0) else np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
+        vscale = 1.0 if (scale == 1.0).all() else np.prod(scale[None, :] ** self.algebra.high.exponents, axis=1)
         # without constraints: divide by the cost of U = 0 (see the class notes)
         norm = float(coef[0]) if not self._cons and coef[0] > 1e-12 else 1.0
         self._compile_s = 0.0
@@ -326,23 +328,24 @@ class SOSRoute:
             ks = np.flatnonzero(b.degrees == 2)
             ij = np.array([np.repeat(np.flatnonzero(e), e[np.flatnonzero(e)])
                            for e in b.exponents[ks]]).reshape(-1, 2)
-            self._qidx = (b.find(np.eye(b.n, dtype=np.int64)), ks, ij[:, 0], ij[:, 1])
-        lin, ks, i, j = self._qidx
-        H = np.zeros((lin.size, lin.size))
-        H[i, j] += coef[ks]
-        H[j, i] += coef[ks]
-        return coef[lin], H
+            n, i, j = b.n, ij[:, 0], ij[:, 1]
+            # H[i, j] and H[j, i] get the coefficient (the diagonal twice: d2/dx2 x^2 = 2)
+            self._qidx = (b.find(np.eye(n, dtype=np.int64)), np.concatenate([ks, ks]),
+                          np.concatenate([i * n + j, j * n + i]))
+        lin, kk, flat = self._qidx
+        n = lin.size
+        return coef[lin], np.bincount(flat, coef[kk], minlength=n * n).reshape(n, n)
 
     def _solve_scale(self, coef) -> np.ndarray:
         """Per-solve variable scale (see the class notes)."""
-        if not np.any(self._free):
+        if not self._any_free:
             return self.scale
         g, H = self._quadratic(coef)
         try:
             Uq = -np.linalg.solve(H, g)
         except np.linalg.LinAlgError:
             return self.scale
-        if not np.all(np.isfinite(Uq)):
+        if not np.isfinite(Uq).all():
             return self.scale
         return np.where(self._free, np.maximum(1.0, np.abs(Uq)), self.scale)
 
@@ -359,7 +362,7 @@ class SOSRoute:
         H = H + 1e-14 * max(1.0, np.trace(H) / n) * np.eye(n)
         x, _, flag, _ = daqp.solve(H, g, np.zeros((0, n)), ub, lb)
         x = np.asarray(x, float)
-        if flag > 0 and np.all(np.isfinite(x)):
+        if flag > 0 and np.isfinite(x).all():
             f = float(self.algebra.high.evaluate(coef, x))
             if f <= value:
                 return x, f
@@ -371,7 +374,7 @@ class SOSRoute:
         for v in res.minimizers:
             U = np.asarray(v, float) * scale
             f = float(self.algebra.high.evaluate(coef, U))
-            if np.all(np.isfinite(U)) and f < val:
+            if np.isfinite(U).all() and f < val:
                 best, val = U, f
         return best, val
 

@@ -138,7 +138,7 @@ class ParametricProblem:
                 f"`values` must hold {expect} {what} (one per {'parameter' if self._fun else 'support monomial'}), "
                 f"got {v.size} {name}."
             )
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             raise SettingsError("`values` must be finite, got inf or nan.")
         self._coef = self._fun(v) if self._fun else v
         self._update_time = time.perf_counter() - t0

@@ -18,6 +18,9 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+import scipy.linalg as sla
+
+from ._dense import eigh
 
 
 @lru_cache(maxsize=64)
@@ -93,7 +96,7 @@ def _clip_psd(relax, zc: np.ndarray) -> float:
         if blk.kind == "equality":
             continue
         sl = slice(blk.start, blk.start + blk.nrows)
-        w, V = np.linalg.eigh(svec_to_mat(zc[sl], blk.size))
+        w, V = eigh(svec_to_mat(zc[sl], blk.size))
         min_eig = min(min_eig, float(w[0]))
         if w[0] < 0:
             zc[sl] = mat_to_svec((V * np.maximum(w, 0.0)) @ V.T)
@@ -183,26 +186,82 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) ->
         zc, _, r = clipped_residual(relax, z, f_full)
     else:
         zc, r = np.array(clipped[0], dtype=float), clipped[1]
-    prow, pval = _column_pivots(relax)
-    nz = np.flatnonzero(r[1:] != 0) + 1
-    if np.any(prow[nz] < 0):
-        return float("nan")
-    np.add.at(zc, prow[nz], r[nz] / pval[nz])
-    row00 = blk.start  # entry (0, 0): the constant basis monomial times itself
     if np.any(blk.basis[0] != 0):
         return float("nan")
+    cols, prow, pval, missing = _pivot_columns(relax)
+    if missing.size and np.any(r[missing] != 0):
+        return float("nan")
+    zc += np.bincount(prow, r[cols] / pval, minlength=zc.size)  # r_a into entry prow[a]
+    row00 = blk.start  # entry (0, 0): the constant basis monomial times itself
     row0 = _constant_row(relax)  # the constant coefficient of Phi^T z is row0 @ z
     lam0 = float(f_full[0] - row0 @ zc)
     scale = max(1.0, abs(lam0))
     Z0 = svec_to_mat(zc[sl], blk.size)  # entry (0, 0) is svec entry row00 (unscaled)
+    if not np.isfinite(Z0).all():
+        return float("nan")
     top = float(np.max(np.abs(Z0)))
-    for eps in (0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3):
+    for eps in _EPS[_first_eps(Z0, max(1.0, top), scale):]:
         Z = Z0.copy()
         Z[0, 0] += eps * scale
-        margin = 1e-13 * blk.size * max(1.0, top, abs(Z[0, 0]))
-        if np.linalg.eigvalsh(Z)[0] >= margin:
+        if psd_with_margin(Z, max(1.0, top, abs(Z[0, 0]))):
             return lam0 - float(row0[row00]) * eps * scale
     return float("nan")
+
+
+#: Shifts of the constant Gram entry tried by :func:`global_safe_bound` (times max(1, |lambda|)).
+_EPS = (0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3)
+
+
+def _first_eps(Z: np.ndarray, size: float, scale: float) -> int:
+    """Index of the first shift in ``_EPS`` predicted to pass :func:`psd_with_margin`
+    (0 when there is no prediction).  By the Schur complement, ``Z + s e_0 e_0^T - m I``
+    with ``Z = [[a, b^T], [b, C]]`` is positive definite iff ``C - m I`` is and
+    ``a + s - m > b^T (C - m I)^-1 b``.  Only a prediction: each shift is still tested."""
+    n = Z.shape[0]
+    if n < 2:
+        return 0
+    m = _margin(n, size)
+    L, info = sla.lapack.dpotrf(Z[1:, 1:] - m * np.eye(n - 1), lower=1, clean=1)
+    if info != 0:
+        return 0
+    w, info = sla.lapack.dtrtrs(L, Z[1:, 0], lower=1)
+    if info != 0:
+        return 0
+    need = (m + float(w @ w) - Z[0, 0]) / scale
+    return int(np.searchsorted(_EPS, need)) if need > 0 else 0
+
+
+def _margin(n: int, size: float) -> float:
+    return n * size * max(1e-13, 4 * (n + 1) * np.finfo(float).eps)
+
+
+def psd_with_margin(Z: np.ndarray, size: float) -> bool:
+    """True only if the symmetric matrix Z (exact values of its floating-point
+    entries) is positive semidefinite; ``size`` >= max |Z_ij|.
+
+    Test: the Cholesky factorisation of ``A = Z - m I`` runs to completion, with
+    ``m = n size max(1e-13, 4 (n + 1) eps)``. Then ``R^T R = A + dA`` with
+    ``|dA| <= g |R^T| |R|``, ``g = (n + 1) u / (1 - (n + 1) u)`` (Higham, *Accuracy
+    and Stability of Numerical Algorithms*, 2nd ed., Thm. 10.3), so
+    ``||dA||_2 <= g trace(A + dA) <= g n size / (1 - g)`` and
+    ``lambda_min(Z) >= m - ||dA||_2 - (rounding of the shift) > 0``.  Twenty times
+    cheaper than an eigenvalue computation on the matrices here (n ~ 30).
+    """
+    n = Z.shape[0]
+    _, info = sla.lapack.dpotrf(Z - _margin(n, size) * np.eye(n), lower=0, clean=0)
+    return info == 0
+
+
+def _pivot_columns(relax):
+    """``(cols, rows, values, missing)``: the non-constant columns of Phi that have a
+    pivot, their pivot rows and values, and those without one; cached."""
+    hit = relax.cache.get("pivot_columns")
+    if hit is None:
+        prow, pval = _column_pivots(relax)
+        a = np.arange(1, prow.size)
+        has = prow[1:] >= 0
+        hit = relax.cache["pivot_columns"] = (a[has], prow[1:][has], pval[1:][has], a[~has])
+    return hit
 
 
 def _constant_row(relax) -> np.ndarray:

@@ -57,12 +57,14 @@ def _small_blas():
             _CONTROLLER = False
         else:
             _CONTROLLER = ThreadpoolController()  # scans the loaded libraries once
-    if _CONTROLLER is False:
-        return contextlib.nullcontext()
+            _BLAS[:] = [c for c in _CONTROLLER.lib_controllers if c.user_api == "blas"]
+    if _CONTROLLER is False or all(c.get_num_threads() == 1 for c in _BLAS):
+        return contextlib.nullcontext()  # already single-threaded (polyopt's default)
     return _CONTROLLER.limit(limits=1, user_api="blas")
 
 
 _CONTROLLER = None
+_BLAS: list = []  # threadpoolctl's controllers of the loaded BLAS libraries
 
 
 def _box_only(nvars, ineqs, eqs, box):
@@ -167,8 +169,8 @@ class Engine:
         safe, min_eig, resid = self._safe(raw, f_full)
         bound, success, source = self._bound(raw, q0, safe)
         mins, ranks, flat, kind = [], (), False, "none"
-        if raw.status not in _INFEASIBLE + _UNBOUNDED and np.all(np.isfinite(raw.y)):
-            y_full = np.concatenate([[1.0], raw.y])
+        y_full = np.concatenate([[1.0], raw.y])
+        if raw.status not in _INFEASIBLE + _UNBOUNDED and np.isfinite(raw.y).all():
             mins, ranks, flat, kind = recover(
                 self.relax, y_full, f, self.ineqs, self.eqs, bound, self.box, self.box_only, self.settings,
                 self._jet(coefficients),
@@ -187,7 +189,7 @@ class Engine:
         return SOSResult(
             status, bound, mins, cert, times, self.sizes, success, message,
             raw.solver_status, raw.iterations, raw.primal_objective + q0, raw.dual_objective + q0,
-            bound_source=source, moments=np.concatenate([[1.0], raw.y]),
+            bound_source=source, moments=y_full,
         )
 
     def _jet(self, coefficients):
@@ -221,7 +223,7 @@ class Engine:
         return 10 * self.settings.tol * max(1.0, abs(bound))
 
     def _safe(self, raw, f_full):
-        if raw.status in _INFEASIBLE + _UNBOUNDED or not np.all(np.isfinite(raw.z)):
+        if raw.status in _INFEASIBLE + _UNBOUNDED or not np.isfinite(raw.z).all():
             return float("nan"), float("nan"), float("nan")
         if self.box is not None:
             return safe_bound(self.relax, raw.z, f_full, self.box)

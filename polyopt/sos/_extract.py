@@ -19,42 +19,38 @@ import numpy as np
 import scipy.linalg as sla
 from scipy.optimize import minimize as _local_minimize
 
+from ._dense import eigh, eigvalsh
 from ._monomials import monomials_up_to
 
 
 def _moment_layout(relax, clique, s):
-    """Basis and moment indices of ``M_s`` on a clique, cached on the relaxation."""
-    key = (tuple(int(v) for v in clique), s)
+    """Basis of ``M_s`` on a clique and the moment index of each of its entries
+    (None if a moment is missing), cached on the relaxation."""
+    key = ("moment_layout", np.asarray(clique, dtype=np.int64).tobytes(), s)
     hit = relax.cache.get(key)
     if hit is None:
         basis = monomials_up_to(relax.nvars, s, clique)
-        iu, ju = np.triu_indices(basis.shape[0])
-        hit = relax.cache[key] = (basis, iu, ju, relax.index.find(basis[iu] + basis[ju]))
+        idx = relax.index.find((basis[:, None, :] + basis[None, :, :]).reshape(-1, relax.nvars))
+        hit = relax.cache[key] = (basis, None if np.any(idx < 0) else idx.reshape(len(basis), -1))
     return hit
 
 
 def moment_matrix(relax, y_full, clique, s):
     """``M_s(y)`` on the clique's variables and its basis, or (None, basis) if moments are missing."""
-    basis, iu, ju, idx = _moment_layout(relax, clique, s)
-    k = basis.shape[0]
-    if np.any(idx < 0):
-        return None, basis
-    M = np.zeros((k, k))
-    M[iu, ju] = y_full[idx]
-    M[ju, iu] = y_full[idx]
-    return M, basis
+    basis, idx = _moment_layout(relax, clique, s)
+    return (None if idx is None else y_full[idx]), basis
 
 
 def numerical_rank(M: np.ndarray, tol: float, w: np.ndarray | None = None) -> int:
     """Number of eigenvalues above ``tol`` times the largest (``w``: M's eigenvalues, if known)."""
-    w = np.linalg.eigvalsh(M) if w is None else w
+    w = eigvalsh(M) if w is None else w
     top = max(w[-1], 1e-300)
     return int(np.sum(w > tol * top))
 
 
 def _flat_order(relax, y_full, clique, dk, tol):
-    """(s, rank, M_s, basis, eigh(M_s)) for the largest flat s, or (None, rank, None,
-    None, None).
+    """(s, rank, M_s, basis, eigenvalues of M_s) for the largest flat s, or (None, rank,
+    None, None, None).
 
     Uses the largest ``t <= d`` whose full moment matrix ``M_t`` is available
     (a Newton-reduced or term-sparse basis may lack some moments).
@@ -64,8 +60,8 @@ def _flat_order(relax, y_full, clique, dk, tol):
         M, basis = moment_matrix(relax, y_full, clique, s)
         if M is None:
             break
-        eig = np.linalg.eigh(M) if s else None
-        mats[s] = (numerical_rank(M, tol, eig[0]) if s else 1, M, basis, eig)
+        w = eigvalsh(M) if s else None
+        mats[s] = (numerical_rank(M, tol, w) if s else 1, M, basis, w)
     top = max(mats) if mats else -1
     for s in range(top, dk - 1, -1):
         if s - dk >= 0 and mats[s][0] == mats[s - dk][0]:
@@ -73,19 +69,45 @@ def _flat_order(relax, y_full, clique, dk, tol):
     return None, (mats[top][0] if top >= 1 else -1), None, None, None
 
 
-def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng, eig=None
-             ) -> np.ndarray | None:
-    """Henrion-Lasserre atoms (r x len(clique)) of a flat moment matrix (``eig``:
-    ``np.linalg.eigh(M)`` if already computed; ``rng`` is used only when r > 1)."""
-    w, Q = np.linalg.eigh(M) if eig is None else eig
-    if r == 1:  # M ~ w m(x*) m(x*)^T: read x* off the top eigenvector (HL with pivot 1)
-        v = Q[:, -1]
+def _top_eigenvector(M: np.ndarray) -> np.ndarray:
+    """The top eigenvector (unnormalised) of a PSD moment matrix of numerical rank one,
+    by power iteration: ``M^3 e_0``.  ``M e_0`` (the first column, ``M_00 = y_0 = 1``)
+    is already along it for an exact rank one; each further product shrinks the other
+    directions by ``lambda_2 / lambda_1`` (<= ``rank_tol``).  Far cheaper than an
+    eigen-decomposition."""
+    return M @ (M @ M[:, 0])
+
+
+_ROWS_CACHE: dict = {}
+
+
+def _degree_one_rows(basis: np.ndarray, clique) -> np.ndarray | None:
+    """Rows of ``x_v``, v in the clique, in a basis whose first row is 1 (None if not so)."""
+    key = (basis.tobytes(), basis.shape, np.asarray(clique, dtype=np.int64).tobytes())
+    hit = _ROWS_CACHE.get(key, False)
+    if hit is False:
         deg1 = np.flatnonzero(basis.sum(axis=1) == 1)
         at = np.full(basis.shape[1], -1)
         at[np.argmax(basis[deg1], axis=1)] = deg1
         rows = at[np.asarray(clique, dtype=np.int64)]
-        if basis[0].sum() == 0 and abs(v[0]) > 1e-8 * np.max(np.abs(v)) and np.all(rows >= 0):
-            return (v[rows] / v[0])[None, :]
+        hit = rows if basis[0].sum() == 0 and np.all(rows >= 0) else None
+        if len(_ROWS_CACHE) > 256:
+            _ROWS_CACHE.clear()
+        _ROWS_CACHE[key] = hit
+    return hit
+
+
+def hl_atoms(M: np.ndarray, basis: np.ndarray, s: int, r: int, clique, rng
+             ) -> np.ndarray | None:
+    """Henrion-Lasserre atoms (r x len(clique)) of a flat moment matrix (``rng`` is
+    used only when r > 1)."""
+    if r == 1:  # M ~ w m(x*) m(x*)^T: read x* off the top eigenvector (HL with pivot 1)
+        rows = _degree_one_rows(basis, clique)
+        if rows is not None:
+            v = _top_eigenvector(M)
+            if abs(v[0]) > 1e-8 * np.max(np.abs(v)):
+                return (v[rows] / v[0])[None, :]
+    w, Q = eigh(M)
     V = Q[:, -r:] * np.sqrt(np.maximum(w[-r:], 0.0))
     low = np.flatnonzero(basis.sum(axis=1) < s)
     _, _, piv = sla.qr(V[low].T, pivoting=True, mode="economic")
@@ -138,9 +160,12 @@ def violation(x, ineqs, eqs) -> float:
 def _descent(H, g) -> np.ndarray | None:
     """The Newton step -H^-1 g if it is a descent direction, else -(H + s I)^-1 g with
     the smallest s = 1e-12 max|H_ii| 2^k that makes H + s I positive definite."""
+    _, x, info = sla.lapack.dposv(H, g)  # positive definite (the usual case near a minimiser):
+    if info == 0 and np.isfinite(x).all():  # -H^-1 g by Cholesky, a descent direction unless g = 0
+        return -x
     try:
         p = -np.linalg.solve(H, g)
-        if np.all(np.isfinite(p)) and g @ p < 0:
+        if np.isfinite(p).all() and g @ p < 0:
             return p
     except np.linalg.LinAlgError:
         pass
@@ -167,7 +192,7 @@ def newton(x0, jet, maxiter: int = 50) -> np.ndarray | None:
     """
     x = np.asarray(x0, dtype=float).copy()
     f, g, H = jet(x)
-    if not (np.isfinite(f) and np.all(np.isfinite(g)) and np.all(np.isfinite(H))):
+    if not (np.isfinite(f) and np.isfinite(g).all() and np.isfinite(H).all()):
         return None
     for _ in range(maxiter):
         p = _descent(H, g)
@@ -177,7 +202,7 @@ def newton(x0, jet, maxiter: int = 50) -> np.ndarray | None:
         if not np.isfinite(slope) or slope >= 0:
             return x
         if -slope <= 1e-16 * max(1.0, abs(f)):  # predicted decrease at rounding level
-            return x + p if np.all(np.isfinite(p)) else x
+            return x + p if np.isfinite(p).all() else x
         t = 1.0
         while t > 1e-10:
             fn, gn, Hn = jet(x + t * p)
@@ -199,7 +224,7 @@ def polish(x0, f, ineqs, eqs, box, box_only, jet=None):
     x0 = np.asarray(x0, dtype=float)
     if jet is not None and box is None and not ineqs and not eqs:
         x = newton(x0, jet)
-        return x if x is not None and np.all(np.isfinite(x)) and f(x) <= f(x0) else x0
+        return x if x is not None and np.isfinite(x).all() and f(x) <= f(x0) else x0
     if box is not None:
         x0 = np.clip(x0, box[0], box[1])
     if box_only:
@@ -212,4 +237,4 @@ def polish(x0, f, ineqs, eqs, box, box_only, jet=None):
     res = _local_minimize(f, x0, jac=f.gradient, method="SLSQP", constraints=cons,
                           options={"maxiter": 200, "ftol": 1e-14})
     better = violation(res.x, ineqs, eqs) <= max(violation(x0, ineqs, eqs), 1e-9)
-    return res.x if better and np.all(np.isfinite(res.x)) else x0
+    return res.x if better and np.isfinite(res.x).all() else x0

@@ -81,7 +81,7 @@ class CvxpyRunner:
         z = self._duals()
         val = float(self._prob.value) if self._prob.value is not None else float("nan")
         st = self._prob.solver_stats
-        return RawSolution(status, raw, np.asarray(y), z, np.full(self._relax.b.size, np.nan), val, val,
+        return RawSolution(status, raw, np.asarray(y), z, val, val,
                            int(st.num_iters or 0), float(st.solve_time or wall), wall)
 
     def _duals(self) -> np.ndarray:

@@ -86,9 +86,9 @@ def recover(relax, y_full, f, ineqs, eqs, bound, box, box_only, opts, jet=None):
     dks = _clique_degrees(relax, ineqs, eqs)
     ranks, atoms, flat = [], [], True
     for c, dk in zip(relax.cliques, dks, strict=False):
-        s, r, M, basis, eig = _flat_order(relax, y_full, c, dk, opts.rank_tol)
+        s, r, M, basis, _ = _flat_order(relax, y_full, c, dk, opts.rank_tol)
         ranks.append(r)
-        A = hl_atoms(M, basis, s, r, c, rng, eig) if s is not None else None
+        A = hl_atoms(M, basis, s, r, c, rng) if s is not None else None
         flat = flat and A is not None
         atoms.append(A)
     if flat:

@@ -84,8 +84,7 @@ class Relaxation:
 
     def objective_vector(self, coefficients: np.ndarray) -> tuple[np.ndarray, float]:
         """Linear cost ``q`` on y (without y_0) and the constant, from template coefficients."""
-        full = np.zeros(self.moments.shape[0])
-        np.add.at(full, self.obj_pos, coefficients)
+        full = np.bincount(self.obj_pos, coefficients, minlength=self.moments.shape[0])
         return full[1:], float(full[0])
 
     def correct_dual(self, z: np.ndarray, f_full: np.ndarray) -> np.ndarray:

@@ -69,18 +69,25 @@ SCS_STATUS = {
 
 @dataclass(frozen=True)
 class RawSolution:
-    """What a back-end returns: moments ``y`` (without y_0), duals ``z``, slacks ``s``."""
+    """What a back-end returns: moments ``y`` (without y_0) and duals ``z``."""
 
     status: Status
     solver_status: str
     y: np.ndarray
     z: np.ndarray
-    s: np.ndarray
     primal_objective: float
     dual_objective: float
     iterations: int
     solver_time: float
     wall_time: float
+
+
+def _clarabel_time(sol, wall: float) -> float:
+    """Clarabel's own time for this solve.  Its ``solve_time`` adds the set-up done when
+    the solver was made (its timers: set-up + solve) to every later solve, so on a
+    re-solve the wall time of the ``solve()`` call is the smaller, and still an upper
+    bound of the solver's own work."""
+    return min(float(sol.solve_time), wall)
 
 
 def _clarabel_settings(opts):
@@ -124,8 +131,8 @@ class ClarabelRunner:
         if raw not in CLARABEL_STATUS:
             raise SettingsError(f"Clarabel returned an unknown status {raw!r}; update the status map.")
         return RawSolution(
-            CLARABEL_STATUS[raw], raw, np.asarray(sol.x), np.asarray(sol.z), np.asarray(sol.s),
-            float(sol.obj_val), float(sol.obj_val_dual), int(sol.iterations), float(sol.solve_time), wall,
+            CLARABEL_STATUS[raw], raw, np.asarray(sol.x), np.asarray(sol.z),
+            float(sol.obj_val), float(sol.obj_val_dual), int(sol.iterations), _clarabel_time(sol, wall), wall,
         )
 
 
@@ -164,7 +171,7 @@ class SCSRunner:
         status = SCS_STATUS.get(code, Status.NUMERICAL_ERROR)
         return RawSolution(
             status, str(info["status"]), np.asarray(sol["x"]), np.asarray(sol["y"])[self._inv],
-            np.asarray(sol["s"])[self._inv], float(info["pobj"]), float(info["dobj"]),
+            float(info["pobj"]), float(info["dobj"]),
             int(info["iter"]), float(info["solve_time"]) / 1e3, wall,
         )
 
@@ -227,8 +234,8 @@ class ClarabelSOSRunner:
         y = y_full[1:] / y_full[0] if abs(y_full[0]) > 1e-300 else y_full[1:]
         qv = self._b[1 : self._M]
         return RawSolution(
-            CLARABEL_SOS_STATUS[raw], raw, y, x[1:], np.asarray(sol.s), float(qv @ y),
-            float(x[0]) - float(self._b[0]), int(sol.iterations), float(sol.solve_time), wall,
+            CLARABEL_SOS_STATUS[raw], raw, y, x[1:], float(qv @ y),
+            float(x[0]) - float(self._b[0]), int(sol.iterations), _clarabel_time(sol, wall), wall,
         )
 
 
