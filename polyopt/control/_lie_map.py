@@ -66,4 +66,5 @@ def c_prediction_map(m: CallableMap, kernel: str = "auto", setting: str = "kerne
         warnings.warn(f"`{setting}` 'auto': compiling the generated C failed "
                       f"({str(err)[:300]}); using NumPy.", RuntimeWarning, stacklevel=3)
         return m, None, "numpy"
-    return CallableMap(m.n_x, m.n_u, m.delta, k, k.jac, description=f"{m.description} (C)"), k, "c"
+    return CallableMap(m.n_x, m.n_u, m.delta, k, k.jac, description=f"{m.description} (C)",
+                       states=k.states), k, "c"

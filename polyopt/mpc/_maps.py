@@ -35,6 +35,8 @@ class CallableMap:
     """A map from callables: ``fun(q, u) -> q+`` and ``jac_fun(q, u) -> (q+, A, B)``.
 
     Both may be batched (leading dimensions broadcast), as codegen's callables are.
+    ``states(q0, U) -> (q_1 .. q_N)``, optional, runs N steps at once (a compiled
+    kernel's rollout); :meth:`polyopt.mpc.TrackingOCP.rollout` uses it when given.
     """
 
     n_x: int
@@ -43,6 +45,7 @@ class CallableMap:
     fun: Callable
     jac_fun: Callable
     description: str = ""
+    states: Callable | None = None
 
     def __call__(self, q, u):
         return self.fun(q, u)

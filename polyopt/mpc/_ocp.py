@@ -103,6 +103,9 @@ class TrackingOCP:
     def rollout(self, q0: np.ndarray, U: np.ndarray) -> np.ndarray:
         """Predicted states q_1..q_{n_p}, shape (n_p, n_x)."""
         U = np.asarray(U, float).reshape(self.n_p, self.n_u)
+        states = getattr(self.map, "states", None)
+        if states is not None:
+            return states(q0, U)
         X = np.empty((self.n_p, self.n_x))
         q = np.asarray(q0, float)
         for i in range(self.n_p):

@@ -140,7 +140,8 @@ def _f64(a) -> np.ndarray:
 
 
 class CompiledTruncation:
-    """``poly_truncation`` of a compiled map for one OCP and algebra (tables built once).
+    """``poly_truncation`` of a compiled map for one OCP and algebra (tables and buffers
+    made once; not for concurrent use from several threads).
 
     Parameters
     ----------
@@ -185,18 +186,19 @@ class CompiledTruncation:
             p(t[9].ctypes.data), ctypes.c_int(sq.ia.size), p(t[10].ctypes.data), p(t[11].ctypes.data),
             p(t[12].ctypes.data), p(self._coords.ctypes.data), p(self._C.ctypes.data),
             p(self._LQ.ctypes.data), p(self._LR.ctypes.data)]
-        self._head = [ctypes.c_int(self.n_p), ctypes.c_int(al.low.size), ctypes.c_int(al.step.size),
-                      ctypes.c_int(al.high.size), ctypes.c_int(self.ny), ctypes.c_double(fd_step)]
+        head = [ctypes.c_int(self.n_p), ctypes.c_int(al.low.size), ctypes.c_int(al.step.size),
+                ctypes.c_int(al.high.size), ctypes.c_int(self.ny), ctypes.c_double(fd_step)]
+        # inputs and outputs in buffers of their own, so every argument is fixed: a call
+        # copies q0 and ref in and the results out (the results are fresh arrays)
+        self._q0, self._ref = np.empty(nx), np.empty((self.n_p, self.ny))
+        self._out = (np.empty((self.n_p, nx)), np.empty((self.n_p, nx, al.low.size)),
+                     np.empty(al.high.size))
+        self._args = (*head, p(self._q0.ctypes.data), *self._fixed, p(self._ref.ctypes.data),
+                      *(p(a.ctypes.data) for a in self._out), p(self._work.ctypes.data))
 
     def __call__(self, q0, ref):
         """``(nominal (n_p, n_x), coefficients (n_p, n_x, low.size), cost (high.size,))``."""
-        q0 = _f64(q0).reshape(self.nx)
-        ref = _f64(ref).reshape(self.n_p, self.ny)
-        nominal = np.empty((self.n_p, self.nx))
-        coef = np.empty((self.n_p, self.nx, self.al.low.size))
-        cost = np.empty(self.al.high.size)
-        p = ctypes.c_void_p
-        self._fn(*self._head, p(q0.ctypes.data), *self._fixed, p(ref.ctypes.data),
-                 p(nominal.ctypes.data), p(coef.ctypes.data), p(cost.ctypes.data),
-                 p(self._work.ctypes.data))
-        return nominal, coef, cost
+        self._q0[:] = np.reshape(q0, self.nx)
+        self._ref[:] = np.reshape(ref, (self.n_p, self.ny))
+        self._fn(*self._args)
+        return tuple(a.copy() for a in self._out)

@@ -116,7 +116,8 @@ def python_to_c(source: str, function: str, c_name: str) -> tuple[str, int, int]
 
 @dataclass(frozen=True, eq=False)
 class CKernel:
-    """A loaded shared library of the compiled route.
+    """A loaded shared library of the compiled route (not for concurrent use from
+    several threads: :meth:`states` keeps its buffers).
 
     Attributes
     ----------
@@ -133,6 +134,7 @@ class CKernel:
     path: Path
     lib: ctypes.CDLL = field(repr=False)
     compile_s: float = 0.0
+    _state_buffers: dict = field(default_factory=dict, repr=False, compare=False)
 
     def jac(self, q, u):
         """(F, dF/dq, dF/du) at (q, u); leading dimensions broadcast (the map protocol)."""
@@ -155,6 +157,23 @@ class CKernel:
         """Single shooting: S_0 = s0, S_{i+1} = F(S_i, U_i), with the linearisations."""
         self.lib.rti_rollout(U.shape[0], s0.ctypes.data, U.ctypes.data, S.ctypes.data,
                              F.ctypes.data, A.ctypes.data, B.ctypes.data)
+
+    def states(self, q0, U) -> np.ndarray:
+        """q_1 .. q_N from q0 under U (N, n_u), in one call of the C rollout (buffers
+        kept per N; the result is a fresh array)."""
+        U = np.reshape(U, (-1, self.n_u))
+        N = U.shape[0]
+        bufs = self._state_buffers.get(N)
+        if bufs is None:
+            nx, nu = self.n_x, self.n_u
+            arrs = (np.empty(nx), np.empty((N, nu)), np.empty((N + 1, nx)), np.empty((N, nx)),
+                    np.empty((N, nx, nx)), np.empty((N, nx, nu)))
+            bufs = self._state_buffers[N] = (arrs, tuple(a.ctypes.data for a in arrs))
+        (s0, Ub, _, F, _, _), ptrs = bufs
+        s0[:] = np.reshape(q0, self.n_x)
+        Ub[:] = U
+        self.lib.rti_rollout(N, *ptrs)
+        return F.copy()
 
     def __call__(self, q, u):
         """F(q, u) (computed with its Jacobians; a few microseconds per point)."""

@@ -18,6 +18,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 
 from polyopt import sos
 from polyopt.errors import SettingsError
@@ -341,10 +342,10 @@ class SOSRoute:
         if not self._any_free:
             return self.scale
         g, H = self._quadratic(coef)
-        try:
-            Uq = -np.linalg.solve(H, g)
-        except np.linalg.LinAlgError:
+        _, _, Uq, info = sla.lapack.dgesv(H, g)  # np.linalg.solve without its call overhead
+        if info != 0:  # singular
             return self.scale
+        Uq = -Uq
         if not np.isfinite(Uq).all():
             return self.scale
         return np.where(self._free, np.maximum(1.0, np.abs(Uq)), self.scale)

@@ -363,6 +363,22 @@ class DerivativeTable:
         c = np.asarray(coefficients, dtype=float)
         cg, ch, n = c[self._gk] * self._gf, c[self._hk] * self._hf, self.n
         table, i0, ig, ih, gi, hij = self.table, self._i0, self._ig, self._ih, self._gi, self._hij
+        T = table.shape[0]
+        if (1 + n + n * n) * T <= _GATHER_MAX and T:
+            # small tables: f, grad and Hessian as one dense (1 + n + n^2, T) matrix times
+            # the monomial values (three NumPy calls per point instead of a dozen)
+            rows = np.concatenate([np.zeros(i0.size, dtype=np.int64), 1 + gi, 1 + n + hij])
+            cols = np.concatenate([i0, ig, ih])
+            W = np.bincount(rows * T + cols, np.concatenate([c, cg, ch]),
+                            minlength=(1 + n + n * n) * T).reshape(1 + n + n * n, T)
+            powers, var = np.arange(int(table.max()) + 1), np.arange(n)
+
+            def dense_jet(x):
+                x = np.asarray(x, dtype=float).reshape(n)
+                out = W @ (x[:, None] ** powers)[var, table].prod(axis=1)
+                return float(out[0]), out[1:1 + n], out[1 + n:].reshape(n, n)
+
+            return dense_jet
 
         def jet(x):
             v = monomial_values(table, np.asarray(x, dtype=float).reshape(1, -1))[0]
