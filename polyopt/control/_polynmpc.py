@@ -224,6 +224,7 @@ class PolyNMPC:
         s = self.settings = settings or PolyNMPCSettings()
         self.context, self.period = context, context.delta_bar
         self.reference = models.Reference(context.exo)
+        self._offsets = self.period * np.arange(1, s.n_p + 1)  # nu(k+i) at t + i delta_bar
         self.ocp = polynmpc_ocp(context, s)
         #: where the prediction map is evaluated: "c", "numpy" or "polynomial" (expansion "l2")
         self.kernel = ("polynomial" if s.expansion == "l2" else
@@ -237,7 +238,7 @@ class PolyNMPC:
 
     def references(self, t: float) -> np.ndarray:
         """nu(k+i), i = 1..n_p: absolute reference positions, (n_p, 3)."""
-        return self.reference.position(t + self.period * np.arange(1, self.ocp.n_p + 1))
+        return self.reference.position(t + self._offsets)
 
     def __call__(self, t: float, q: np.ndarray) -> ControlPlan:
         t0 = time.perf_counter()

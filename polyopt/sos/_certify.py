@@ -177,17 +177,14 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) ->
     a margin over its rounding error. Single dense moment block only.  ``clipped``:
     ``(zc, r)`` of :func:`clipped_residual` when already computed.
     """
-    psd = [b for b in relax.blocks if b.kind != "equality"]
-    if len(psd) != 1 or relax.nzero:
+    blk = _single_block(relax)
+    if blk is None:
         return float("nan")
-    blk = psd[0]
     sl = slice(blk.start, blk.start + blk.nrows)
     if clipped is None:
         zc, _, r = clipped_residual(relax, z, f_full)
     else:
         zc, r = np.array(clipped[0], dtype=float), clipped[1]
-    if np.any(blk.basis[0] != 0):
-        return float("nan")
     cols, prow, pval, missing = _pivot_columns(relax)
     if missing.size and np.any(r[missing] != 0):
         return float("nan")
@@ -197,9 +194,9 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) ->
     lam0 = float(f_full[0] - row0 @ zc)
     scale = max(1.0, abs(lam0))
     Z0 = svec_to_mat(zc[sl], blk.size)  # entry (0, 0) is svec entry row00 (unscaled)
-    if not np.isfinite(Z0).all():
-        return float("nan")
     top = float(np.max(np.abs(Z0)))
+    if not np.isfinite(top):
+        return float("nan")
     for eps in _EPS[_first_eps(Z0, max(1.0, top), scale):]:
         Z = Z0.copy()
         Z[0, 0] += eps * scale
@@ -207,6 +204,8 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) ->
             return lam0 - float(row0[row00]) * eps * scale
     return float("nan")
 
+
+_MACHINE_EPS = float(np.finfo(float).eps)
 
 #: Shifts of the constant Gram entry tried by :func:`global_safe_bound` (times max(1, |lambda|)).
 _EPS = (0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3)
@@ -232,7 +231,7 @@ def _first_eps(Z: np.ndarray, size: float, scale: float) -> int:
 
 
 def _margin(n: int, size: float) -> float:
-    return n * size * max(1e-13, 4 * (n + 1) * np.finfo(float).eps)
+    return n * size * max(1e-13, 4 * (n + 1) * _MACHINE_EPS)
 
 
 def psd_with_margin(Z: np.ndarray, size: float) -> bool:
@@ -250,6 +249,17 @@ def psd_with_margin(Z: np.ndarray, size: float) -> bool:
     n = Z.shape[0]
     _, info = sla.lapack.dpotrf(Z - _margin(n, size) * np.eye(n), lower=0, clean=0)
     return info == 0
+
+
+def _single_block(relax):
+    """The only PSD block when the relaxation has one, without equations, whose basis
+    starts with the constant monomial; else None (cached)."""
+    hit = relax.cache.get("single_block", False)
+    if hit is False:
+        psd = [b for b in relax.blocks if b.kind != "equality"]
+        ok = len(psd) == 1 and not relax.nzero and not np.any(psd[0].basis[0] != 0)
+        hit = relax.cache["single_block"] = psd[0] if ok else None
+    return hit
 
 
 def _pivot_columns(relax):

@@ -79,10 +79,11 @@ class _Memo:
     evaluates the objective at the same minimiser several times); other attributes
     are the polynomial's."""
 
-    __slots__ = ("_p", "_seen")
+    __slots__ = ("_p", "_seen", "_value")
 
-    def __init__(self, p: Polynomial):
-        self._p, self._seen = p, {}
+    def __init__(self, p: Polynomial, value=None):
+        # value: a faster evaluator of p at one point (a bound DerivativeTable's)
+        self._p, self._seen, self._value = p, {}, value or p
 
     def __call__(self, x):
         x = np.asarray(x, dtype=float)
@@ -93,7 +94,7 @@ class _Memo:
         if v is None:
             if len(self._seen) >= 64:
                 self._seen.clear()
-            v = self._seen[key] = self._p(x)
+            v = self._seen[key] = self._value(x)
         return v
 
     def __getattr__(self, name):
@@ -164,7 +165,9 @@ class Engine:
 
     def _finish(self, raw, coefficients, q, q0, t0, extra_times):
         """Safe bound, extraction, certificate and the result."""
-        f = _Memo(Polynomial.from_canonical(self._sorted_support, coefficients[self._perm]))
+        jet = self._jet(coefficients)
+        f = _Memo(Polynomial.from_canonical(self._sorted_support, coefficients[self._perm]),
+                  None if jet is None else jet.value)
         f_full = np.concatenate([[q0], q])
         safe, min_eig, resid = self._safe(raw, f_full)
         bound, success, source = self._bound(raw, q0, safe)
@@ -172,8 +175,7 @@ class Engine:
         y_full = np.concatenate([[1.0], raw.y])
         if raw.status not in _INFEASIBLE + _UNBOUNDED and np.isfinite(raw.y).all():
             mins, ranks, flat, kind = recover(
-                self.relax, y_full, f, self.ineqs, self.eqs, bound, self.box, self.box_only, self.settings,
-                self._jet(coefficients),
+                self.relax, y_full, f, self.ineqs, self.eqs, bound, self.box, self.box_only, self.settings, jet,
             )
         fvals = np.array([f(x) for x in mins])  # the objective at the minimisers, once
         status, bound, success, source, safe = self._validate(raw, f_full, fvals, bound, success, source, safe)

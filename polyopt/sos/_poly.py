@@ -359,7 +359,7 @@ class DerivativeTable:
 
     def bind(self, coefficients):
         """``x -> (f(x), grad f(x), Hessian f(x))`` for fixed coefficients (the
-        coefficient products are formed once)."""
+        coefficient products are formed once); its attribute ``value(x)`` is f alone."""
         c = np.asarray(coefficients, dtype=float)
         cg, ch, n = c[self._gk] * self._gf, c[self._hk] * self._hf, self.n
         table, i0, ig, ih, gi, hij = self.table, self._i0, self._ig, self._ih, self._gi, self._hij
@@ -378,6 +378,11 @@ class DerivativeTable:
                 out = W @ (x[:, None] ** powers)[var, table].prod(axis=1)
                 return float(out[0]), out[1:1 + n], out[1 + n:].reshape(n, n)
 
+            def dense_value(x):
+                x = np.asarray(x, dtype=float).reshape(n)
+                return float(W[0] @ (x[:, None] ** powers)[var, table].prod(axis=1))
+
+            dense_jet.value = dense_value  # f alone, at one point
             return dense_jet
 
         def jet(x):
@@ -386,6 +391,7 @@ class DerivativeTable:
             H = np.bincount(hij, weights=ch * v[ih], minlength=n * n)
             return float(c @ v[i0]), g, H.reshape(n, n)
 
+        jet.value = lambda x: self.value(c, x)
         return jet
 
     def value(self, coefficients, x) -> float:

@@ -220,7 +220,7 @@ class ClarabelSOSRunner:
     def solve(self, q=None, q0=0.0) -> RawSolution:
         if q is not None:
             b = self._rhs(q, q0)
-            if not np.array_equal(b, self._b):
+            if (b != self._b).any():
                 self._b = b
                 self.solver.update(b=b)
         t0 = time.perf_counter()
