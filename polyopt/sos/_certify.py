@@ -197,10 +197,9 @@ def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) ->
     top = float(np.max(np.abs(Z0)))
     if not np.isfinite(top):
         return float("nan")
-    for eps in _EPS[_first_eps(Z0, max(1.0, top), scale):]:
-        Z = Z0.copy()
-        Z[0, 0] += eps * scale
-        if psd_with_margin(Z, max(1.0, top, abs(Z[0, 0]))):
+    passes = _shifted_psd_test(Z0, max(1.0, top))
+    for eps in _EPS:
+        if passes(eps * scale):
             return lam0 - float(row0[row00]) * eps * scale
     return float("nan")
 
@@ -211,23 +210,39 @@ _MACHINE_EPS = float(np.finfo(float).eps)
 _EPS = (0.0, 1e-10, 1e-9, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3)
 
 
-def _first_eps(Z: np.ndarray, size: float, scale: float) -> int:
-    """Index of the first shift in ``_EPS`` predicted to pass :func:`psd_with_margin`
-    (0 when there is no prediction).  By the Schur complement, ``Z + s e_0 e_0^T - m I``
-    with ``Z = [[a, b^T], [b, C]]`` is positive definite iff ``C - m I`` is and
-    ``a + s - m > b^T (C - m I)^-1 b``.  Only a prediction: each shift is still tested."""
+def _shifted_psd_test(Z: np.ndarray, size: float):
+    """``s -> psd_with_margin(Z + s e_0 e_0^T, max(size, |Z_00 + s|))``, factorising once.
+
+    Cholesky with the constant entry ordered last: ``Z - m I = [[a, b^T], [b, C]]``
+    factorises iff ``C = L L^T`` does and the last pivot ``a - w^T w``, ``L w = b``, is
+    positive.  That is the same computation (and rounding analysis) as the factorisation
+    in :func:`psd_with_margin` of the symmetrically permuted matrix, so its margin
+    argument holds, and only ``a`` depends on the shift ``s``.  A shift that makes
+    ``|Z_00 + s|`` exceed ``size`` changes the margin: it is tested in full.
+    """
     n = Z.shape[0]
-    if n < 2:
-        return 0
     m = _margin(n, size)
-    L, info = sla.lapack.dpotrf(Z[1:, 1:] - m * np.eye(n - 1), lower=1, clean=1)
-    if info != 0:
-        return 0
-    w, info = sla.lapack.dtrtrs(L, Z[1:, 0], lower=1)
-    if info != 0:
-        return 0
-    need = (m + float(w @ w) - Z[0, 0]) / scale
-    return int(np.searchsorted(_EPS, need)) if need > 0 else 0
+    if n == 1:
+        ww = 0.0
+    else:
+        L, info = sla.lapack.dpotrf(Z[1:, 1:] - m * np.eye(n - 1), lower=1, clean=1)
+        if info != 0:  # the trailing block fails whatever the shift
+            return lambda s: False
+        w, info = sla.lapack.dtrtrs(L, Z[1:, 0], lower=1)
+        if info != 0:
+            return lambda s: False
+        ww = float(w @ w)
+    z00 = float(Z[0, 0])
+
+    def passes(s: float) -> bool:
+        a = z00 + s
+        if abs(a) > size:
+            Zs = Z.copy()
+            Zs[0, 0] = a
+            return psd_with_margin(Zs, abs(a))
+        return (a - m) - ww > 0
+
+    return passes
 
 
 def _margin(n: int, size: float) -> float:

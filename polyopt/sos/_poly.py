@@ -352,6 +352,17 @@ class DerivativeTable:
         self._i0, self._ig, self._ih = inv[:m], inv[m:m + gk.size], inv[m + gk.size:]
         self._gk, self._gi, self._gf = gk, gi, gf
         self._hk, self._hij, self._hf = gk[t], gi[t] * n + hj, gf[t] * Eg[t, hj]
+        T = self.table.shape[0]
+        self._dense = None
+        if (1 + n + n * n) * T <= _GATHER_MAX and T:
+            # small tables: f, grad and Hessian as one dense (1 + n + n^2, T) matrix W
+            # (made per coefficient vector by one bincount) times the monomial values
+            rows = np.concatenate([np.zeros(m, dtype=np.int64), 1 + gi, 1 + n + self._hij])
+            cols = np.concatenate([self._i0, self._ig, self._ih])
+            K = np.concatenate([np.arange(m), gk, self._hk])
+            fac = np.concatenate([np.ones(m), gf, self._hf])
+            self._dense = (rows * T + cols, K, fac, (1 + n + n * n) * T,
+                           np.arange(int(self.table.max()) + 1), np.arange(n))
 
     def __call__(self, coefficients, x) -> tuple[float, np.ndarray, np.ndarray]:
         """``(f(x), grad f(x), Hessian f(x))`` for ``f = sum_k coefficients[k] x^E_k``."""
@@ -361,17 +372,10 @@ class DerivativeTable:
         """``x -> (f(x), grad f(x), Hessian f(x))`` for fixed coefficients (the
         coefficient products are formed once); its attribute ``value(x)`` is f alone."""
         c = np.asarray(coefficients, dtype=float)
-        cg, ch, n = c[self._gk] * self._gf, c[self._hk] * self._hf, self.n
-        table, i0, ig, ih, gi, hij = self.table, self._i0, self._ig, self._ih, self._gi, self._hij
-        T = table.shape[0]
-        if (1 + n + n * n) * T <= _GATHER_MAX and T:
-            # small tables: f, grad and Hessian as one dense (1 + n + n^2, T) matrix times
-            # the monomial values (three NumPy calls per point instead of a dozen)
-            rows = np.concatenate([np.zeros(i0.size, dtype=np.int64), 1 + gi, 1 + n + hij])
-            cols = np.concatenate([i0, ig, ih])
-            W = np.bincount(rows * T + cols, np.concatenate([c, cg, ch]),
-                            minlength=(1 + n + n * n) * T).reshape(1 + n + n * n, T)
-            powers, var = np.arange(int(table.max()) + 1), np.arange(n)
+        n, table = self.n, self.table
+        if self._dense is not None:
+            flat, K, fac, size, powers, var = self._dense
+            W = np.bincount(flat, c[K] * fac, minlength=size).reshape(1 + n + n * n, -1)
 
             def dense_jet(x):
                 x = np.asarray(x, dtype=float).reshape(n)
@@ -384,6 +388,8 @@ class DerivativeTable:
 
             dense_jet.value = dense_value  # f alone, at one point
             return dense_jet
+        cg, ch = c[self._gk] * self._gf, c[self._hk] * self._hf
+        i0, ig, ih, gi, hij = self._i0, self._ig, self._ih, self._gi, self._hij
 
         def jet(x):
             v = monomial_values(table, np.asarray(x, dtype=float).reshape(1, -1))[0]
