@@ -146,6 +146,28 @@ def test_c_route_equals_the_numpy_route():
 
 
 @needs_cc
+def test_c_states_equal_the_step_by_step_numpy_rollout():
+    # CKernel.states runs the C rollout in one call; the codegen NumPy map stepped one
+    # control at a time is the independent route (rounding: FMA contraction only)
+    pr, m = _lie()
+    k = build_c_kernel(m.fun.function.source, 6, 3)
+    rng = np.random.default_rng(5)
+    q = np.array([models.l2_of(pr), 0, 0, 0, 0, 0]) + 0.02 * rng.normal(size=6)
+    for N in (1, 3):
+        U = 0.2 * rng.normal(size=(N, 3))
+        expected, x = [], q
+        for u in U:
+            x = m(x, u)
+            expected.append(x)
+        for _ in range(2):  # the second call reuses the buffers and must not alias the first result
+            X = k.states(q, U)
+            np.testing.assert_allclose(X, expected, rtol=1e-13, atol=1e-15)
+        assert k.states(q, U) is not X
+    ocp = TrackingOCP(CallableMap(6, 3, m.delta, k, k.jac, states=k.states), 3, np.eye(6), np.eye(3))
+    np.testing.assert_allclose(ocp.rollout(q, U), expected, rtol=1e-13, atol=1e-15)
+
+
+@needs_cc
 def test_python_to_c_on_a_closed_form_map():
     # F(q, u) = q/2 + sqrt(q) u: at q = 4, u = 3, F = 8, dF/dq = 1/2 + u/(2 sqrt q) = 1.25,
     # dF/du = sqrt(q) = 2 (closed form).  "1/2" must stay a double division in C.
