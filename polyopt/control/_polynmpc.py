@@ -118,6 +118,12 @@ class PolyNMPCSettings:
     tol : float, optional
         SOS solver tolerance (default: 1e-8 with a box, 1e-9 without; see
         ``polyopt.mpc.SOSRouteSettings``).
+    warm_up : bool
+        Solve once when the controller is made (``route = "sos"``), at a state 1e-3 off
+        the reference: the relaxation of an unconstrained OCP is compiled on the support
+        of its truncated cost there (a generic state: the structural support) and the
+        caches of the post-processing are built, so every step of the loop re-solves
+        the compiled SDP.  Its time is in ``route.build_s``.
     """
 
     n_p: int = 2
@@ -139,6 +145,7 @@ class PolyNMPCSettings:
     max_iter: int = 100
     tol: float | None = None
     kernel: str = "auto"
+    warm_up: bool = True
 
     def __post_init__(self) -> None:
         for name in ("n_p", "d", "p"):
@@ -162,6 +169,8 @@ class PolyNMPCSettings:
             if getattr(self, name) not in allowed:
                 raise SettingsError(f"`{name}` must be one of {list(allowed)}, got {getattr(self, name)!r}.")
         NLPSettings(self.nlp_solver, self.max_iter)  # validates nlp_solver, max_iter
+        if not isinstance(self.warm_up, (bool, np.bool_)):
+            raise SettingsError(f"`warm_up` must be true or false, got {self.warm_up!r}.")
 
     def sos_settings(self) -> SOSRouteSettings:
         return SOSRouteSettings(D=self.D, order=self.order, solver=self.solver,
@@ -215,6 +224,10 @@ def _shift(U):
     return None if U is None else np.vstack([U[1:], U[-1:]])
 
 
+#: Offset of the warm-up state from the reference (1e-3, distinct per component).
+_PROBE = 1e-3 * np.array([0.7, -0.4, 0.5, 0.3, -0.6, 0.2])
+
+
 class PolyNMPC:
     """PolyNMPC (paper Sec. III.C), one control per delta_bar."""
 
@@ -231,6 +244,9 @@ class PolyNMPC:
                        "c" if isinstance(getattr(self.ocp.map, "fun", None), CKernel) else "numpy")
         self.nlp = NLPSettings(s.nlp_solver, s.max_iter)
         self.route = SOSRoute(self.ocp, s.sos_settings()) if s.route == "sos" else None
+        if self.route is not None and s.warm_up:
+            # a generic state (each component off the reference): see PolyNMPCSettings.warm_up
+            self.route.warm_up(self.reference.state(0.0) + _PROBE, self.references(0.0))
         self.reset(0.0, np.zeros(6))
 
     def reset(self, t0: float, q0: np.ndarray) -> None:

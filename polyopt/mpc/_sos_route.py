@@ -290,6 +290,16 @@ class SOSRoute:
         pred = self.prediction(q0, center)
         return pred.cost(self.ocp, ref), pred
 
+    def warm_up(self, q0, ref, center=None) -> OCPSolution:
+        """Solve once before the loop, its time added to ``build_s``: an unconstrained
+        OCP's relaxation is compiled on the support of the truncated cost at q0 (take a
+        generic state, not an equilibrium, to get the structural support) and the
+        post-processing builds its caches, so later solves re-solve the compiled SDP."""
+        t0 = time.perf_counter()
+        sol = self.solve(q0, ref, center)
+        self.build_s += time.perf_counter() - t0
+        return sol
+
     def solve(self, q0, ref, center=None) -> OCPSolution:
         """Solve the truncated OCP from q0 globally; never raises for a solver failure."""
         t0 = time.perf_counter()

@@ -36,10 +36,23 @@ def test_registry_and_config_build_polynmpc():
     ({"r_weight": 0.0}, r"`r_weight` must be > 0"),
     ({"route": "qp"}, r"`route` must be one of \['sos', 'nlp'\], got 'qp'"),
     ({"kernel": "fortran"}, r"`kernel` must be one of \['auto', 'c', 'numpy'\], got 'fortran'"),
+    ({"warm_up": "yes"}, r"`warm_up` must be true or false, got 'yes'"),
 ])
 def test_bad_settings_give_one_clear_error(kw, match):
     with pytest.raises(SettingsError, match=match):
         PolyNMPCSettings(**kw)
+
+
+@pytest.mark.parametrize("warm_up", [True, False])
+def test_warm_up_compiles_the_unconstrained_relaxation_before_the_first_step(warm_up):
+    # no bound (scenario 1): the relaxation is compiled on the support of the cost, at
+    # the warm-up state when there is one, else at the first step (which then compiles)
+    ctrl = _controller(u_max=np.inf, warm_up=warm_up)
+    ref = models.Reference(models.exosystem(PAPER))
+    assert (ctrl.route.problem is not None) is warm_up
+    info = ctrl(0.0, ref.state(0.0) + np.array([2e-3, -1e-3, 1e-3, 0, 2e-3, 0])).info
+    assert info["certified"] and ctrl.route.rebuilds == 0
+    assert (info["compile_s"] == 0.0) is warm_up
 
 
 def test_sos_step_matches_the_nlp_route_and_is_certified():
