@@ -32,14 +32,21 @@ def _svec_layout(k: int):
     return iu, ju, np.where(iu == ju, 1.0, np.sqrt(2.0))
 
 
+@lru_cache(maxsize=64)
+def _svec_gather(k: int):
+    """``(G, S)``: entry (i, j) of the matrix is ``v[G[i, j]] * S[i, j]``."""
+    iu, ju, scale = _svec_layout(k)
+    G = np.empty((k, k), dtype=np.int64)
+    G[iu, ju] = G[ju, iu] = np.arange(iu.size)
+    S = np.empty((k, k))
+    S[iu, ju] = S[ju, iu] = 1.0 / scale
+    return G, S
+
+
 def svec_to_mat(v: np.ndarray, k: int) -> np.ndarray:
     """Symmetric matrix from Clarabel's svec (upper triangle by columns, off-diagonals * sqrt 2)."""
-    iu, ju, scale = _svec_layout(k)
-    M = np.empty((k, k))
-    vals = v / scale
-    M[iu, ju] = vals
-    M[ju, iu] = vals
-    return M
+    G, S = _svec_gather(k)
+    return v[G] * S
 
 
 def mat_to_svec(M: np.ndarray) -> np.ndarray:
@@ -108,7 +115,7 @@ def clipped_residual(relax, z: np.ndarray, f_full: np.ndarray):
     eigenvalue before clipping, and the coefficient residual ``f_full - Phi^T zc``."""
     zc = np.array(z, dtype=float)
     min_eig = _clip_psd(relax, zc)
-    return zc, min_eig, f_full - relax.phi_t @ zc
+    return zc, min_eig, f_full - relax.coefficients_of(zc)
 
 
 def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, float, float]:
@@ -140,7 +147,7 @@ def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, fl
         except RuntimeError:  # singular normal matrix: keep what we have
             break
         _clip_psd(relax, zc)
-        r = f_full - relax.phi_t @ zc
+        r = f_full - relax.coefficients_of(zc)
         value = float(r[0] - np.abs(r[1:]) @ weights)
         if value <= best + 1e-12 * max(1.0, abs(best)):
             break

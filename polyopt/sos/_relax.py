@@ -78,6 +78,15 @@ class Relaxation:
             hit = self.cache["phi_t"] = self.phi.T.tocsr()
         return hit
 
+    def coefficients_of(self, z: np.ndarray) -> np.ndarray:
+        """``phi_t @ z``; by a dense copy of ``phi_t`` when it is small (up to 2^16
+        entries: one BLAS call instead of SciPy's sparse product and its overhead)."""
+        hit = self.cache.get("phi_t_dense", False)
+        if hit is False:
+            P = self.phi_t
+            hit = self.cache["phi_t_dense"] = P.toarray() if P.shape[0] * P.shape[1] <= 1 << 16 else None
+        return (self.phi_t @ z) if hit is None else hit @ z
+
     @property
     def psd_sizes(self) -> list[int]:
         return [blk.size for blk in self.blocks if blk.kind != "equality"]
