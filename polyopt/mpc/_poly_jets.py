@@ -73,6 +73,7 @@ class Basis:
         keys = _keys(self.exponents)
         self._order = np.argsort(keys)
         self._sorted = keys[self._order]
+        self._gather = (np.arange(self.degree + 1, dtype=float), np.arange(self.n))
 
     @property
     def size(self) -> int:
@@ -95,7 +96,12 @@ class Basis:
 
     def evaluate(self, coefficients: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Values of a batch ``(..., size)`` of polynomials at one point x (n,)."""
-        return np.asarray(coefficients) @ monomial_values(np.asarray(x, float), self.exponents)
+        x = np.asarray(x, float)
+        if x.shape != (self.n,):
+            return np.asarray(coefficients) @ monomial_values(x, self.exponents)
+        # one point: a power table and one gather, with the index arrays made once
+        powers, var = self._gather
+        return np.asarray(coefficients) @ (x[:, None] ** powers)[var, self.exponents].prod(axis=1)
 
 
 class ProductTable:
