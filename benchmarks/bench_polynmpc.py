@@ -11,8 +11,12 @@ divergence criterion fires) with the compiled parametric SDP.  Per step:
   and the wall time of the ``solve()`` call (so the overhead below is not understated);
 - ``overhead = 1 - sum(clarabel) / sum(step)`` (issue 6 target: <= 20%), over all steps
   and over the re-solve steps alone (``overhead_resolve``: without the steps that compiled
-  the relaxation, i.e. the first solve of an unconstrained OCP and its rebuilds on a grown
-  support, whose compile time is reported apart as ``compile_s``).
+  the relaxation, i.e. rebuilds on a grown support, whose compile time is reported apart
+  as ``compile_s``; the controller's warm-up solve compiles it before the loop, in
+  ``build_s``, the controller's whole set-up time).
+
+Each configuration runs ``--repeat`` times (default 3); the run with the median re-solve
+overhead is reported, with every run's figure beside it.
 
 It also records the KPIs of scenarios 1-3 beside the paper's PolyNMPC rows, the size and
 solve time of one SDP against n_p and D (a state near the orbit, |u_i| <= 0.55), and
@@ -25,6 +29,7 @@ import argparse
 import json
 import os
 import platform
+import time
 from pathlib import Path
 
 import numpy as np
@@ -65,10 +70,45 @@ def machine() -> dict:
             "load_average": list(os.getloadavg())}
 
 
-def run(label: str, scenario: str, overrides: dict) -> dict:
+def run(label: str, scenario: str, overrides: dict, repeat: int = 3) -> dict:
+    """The closed loop ``repeat`` times (the machine is shared and noisy): the run with
+    the median re-solve overhead is reported, with every run's overhead beside it.
+    The KPIs do not depend on the run (checked)."""
+    runs = [_run_once(scenario, overrides) for _ in range(repeat)]
+    if len({json.dumps(r["metrics"], sort_keys=True) for r in runs}) != 1:
+        raise RuntimeError(f"{label}: the KPIs differ between repeated runs")
+    order = sorted(range(repeat), key=lambda i: runs[i]["overhead_resolve"])
+    out = runs[order[repeat // 2]]
+    out["repeats"] = repeat
+    out["overhead_resolve_runs"] = [r["overhead_resolve"] for r in runs]
+    out["overhead_runs"] = [r["overhead"] for r in runs]
+    out["build_s_runs"] = [r["build_s"] for r in runs]
+    print(f"{label:26s} {out['status']:9s} {out['steps']:3d} steps  e_rms {out['metrics']['e_rms']:.4f}  "
+          f"EE {out['metrics']['ee_paper_hours']:.3f}  step {out['median_step_ms']:7.1f} ms  "
+          f"clarabel {out['median_clarabel_ms']:7.1f} ms  overhead {100 * out['overhead']:5.1f}% "
+          f"(re-solves {100 * out['overhead_resolve']:5.1f}%, runs "
+          f"{' '.join(f'{100 * v:.1f}' for v in out['overhead_resolve_runs'])}; "
+          f"{out['compile_steps']} compiling steps {out['compile_s']:.3f} s; set-up {out['build_s']:.2f} s)  "
+          f"certified {out['certified']}/{out['steps']}  fallbacks {out['fallbacks']}")
+    return out
+
+
+def _run_once(scenario: str, overrides: dict) -> dict:
     sets = [f"controllers.polynmpc.{k}={json.dumps(v)}" for k, v in overrides.items()]
     s = experiments.load_scenario(scenario, sets, controller="polynmpc")
-    r = experiments.run_scenario(s)
+    built = []
+    orig = PolyNMPC.__init__
+
+    def init(self, *a, **kw):  # records the controller's set-up time (with its warm-up solve)
+        t0 = time.perf_counter()
+        orig(self, *a, **kw)
+        built.append(time.perf_counter() - t0)
+
+    PolyNMPC.__init__ = init
+    try:
+        r = experiments.run_scenario(s)
+    finally:
+        PolyNMPC.__init__ = orig
     inf = r.sim.infos
     step = np.array([i["step_s"] for i in inf])
     own = np.array([min(i["clarabel_s"], i["sdp_wall_s"]) for i in inf])
@@ -92,13 +132,7 @@ def run(label: str, scenario: str, overrides: dict) -> dict:
            "median_resolve_step_ms": 1e3 * float(np.median(step[re])),
            "median_resolve_clarabel_ms": 1e3 * float(np.median(own[re])),
            "compile_steps": int((~re).sum()), "compile_s": float(comp.sum()),
-           "paper": PAPER[scenario]}
-    print(f"{label:26s} {r.status:9s} {r.sim.steps:3d} steps  e_rms {out['metrics']['e_rms']:.4f}  "
-          f"EE {out['metrics']['ee_paper_hours']:.3f}  step {out['median_step_ms']:7.1f} ms  "
-          f"clarabel {out['median_clarabel_ms']:7.1f} ms  overhead {100 * out['overhead']:5.1f}% "
-          f"(re-solves {100 * out['overhead_resolve']:5.1f}%, {out['compile_steps']} compiling steps "
-          f"{out['compile_s']:.3f} s)  "
-          f"certified {out['certified']}/{len(inf)}  fallbacks {out['fallbacks']}")
+           "build_s": float(sum(built)), "paper": PAPER[scenario]}
     return out
 
 
@@ -152,8 +186,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "polynmpc.json"))
     ap.add_argument("--only", help="run only the configurations whose label contains this text")
+    ap.add_argument("--repeat", type=int, default=3, help="closed-loop runs per configuration (default 3)")
     args = ap.parse_args()
-    runs = {label: run(label, sc, ov) for label, sc, ov in CONFIGS
+    if args.repeat < 1:
+        ap.error(f"--repeat must be >= 1, got {args.repeat}")
+    runs = {label: run(label, sc, ov, args.repeat) for label, sc, ov in CONFIGS
             if not args.only or args.only in label}
     doc = {"machine": machine(), "runs": runs, "sdp_sizes": {} if args.only else sdp_sizes(),
            "model_error": {} if args.only else model_error(), "provenance": provenance()}
