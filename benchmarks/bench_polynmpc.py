@@ -87,7 +87,8 @@ def run(label: str, scenario: str, overrides: dict, repeat: int = 3) -> dict:
           f"EE {out['metrics']['ee_paper_hours']:.3f}  step {out['median_step_ms']:7.1f} ms  "
           f"clarabel {out['median_clarabel_ms']:7.1f} ms  overhead {100 * out['overhead']:5.1f}% "
           f"(re-solves {100 * out['overhead_resolve']:5.1f}%, runs "
-          f"{' '.join(f'{100 * v:.1f}' for v in out['overhead_resolve_runs'])}; "
+          f"{' '.join(f'{100 * v:.1f}' for v in out['overhead_resolve_runs'])}, median step "
+          f"{100 * out['overhead_resolve_median_step']:.1f}%; "
           f"{out['compile_steps']} compiling steps {out['compile_s']:.3f} s; set-up {out['build_s']:.2f} s)  "
           f"certified {out['certified']}/{out['steps']}  fallbacks {out['fallbacks']}")
     return out
@@ -129,6 +130,9 @@ def _run_once(scenario: str, overrides: dict) -> dict:
            "overhead": float(1 - own.sum() / step.sum()),
            "resolve_steps": int(re.sum()),
            "overhead_resolve": float(1 - own[re].sum() / step[re].sum()),
+           # per-step share, median over the re-solve steps: robust to the single steps
+           # the shared machine stalls (10-25 ms in Clarabel or in Python, a few per run)
+           "overhead_resolve_median_step": float(np.median(1 - own[re] / step[re])),
            "median_resolve_step_ms": 1e3 * float(np.median(step[re])),
            "median_resolve_clarabel_ms": 1e3 * float(np.median(own[re])),
            "compile_steps": int((~re).sum()), "compile_s": float(comp.sum()),

@@ -159,9 +159,11 @@ def violation(x, ineqs, eqs) -> float:
 
 def _descent(H, g) -> np.ndarray | None:
     """The Newton step -H^-1 g if it is a descent direction, else -(H + s I)^-1 g with
-    the smallest s = 1e-12 max|H_ii| 2^k that makes H + s I positive definite."""
-    _, x, info = sla.lapack.dposv(H, g)  # positive definite (the usual case near a minimiser):
-    if info == 0 and np.isfinite(x).all():  # -H^-1 g by Cholesky, a descent direction unless g = 0
+    the smallest s = 1e-12 max|H_ii| 2^k that makes H + s I positive definite.  Tried
+    first: Cholesky (LAPACK ``dposv``), which succeeds when H is positive definite (the
+    usual case near a minimiser) and then gives a descent direction unless g = 0."""
+    _, x, info = sla.lapack.dposv(H, g)
+    if info == 0 and np.isfinite(x).all():
         return -x
     try:
         p = -np.linalg.solve(H, g)
