@@ -13,7 +13,7 @@ divergence criterion fires) with the compiled parametric SDP.  Per step:
   and over the re-solve steps alone (``overhead_resolve``: without the steps that compiled
   the relaxation, i.e. rebuilds on a grown support, whose compile time is reported apart
   as ``compile_s``; the controller's warm-up solve compiles it before the loop, in
-  ``build_s``, the controller's whole set-up time).
+  ``build_s``, the run's set-up time: plant and controller).
 
 Each configuration runs ``--repeat`` times (default 3); the run with the median re-solve
 overhead is reported, with every run's figure beside it.
@@ -29,7 +29,6 @@ import argparse
 import json
 import os
 import platform
-import time
 from pathlib import Path
 
 import numpy as np
@@ -97,19 +96,7 @@ def run(label: str, scenario: str, overrides: dict, repeat: int = 3) -> dict:
 def _run_once(scenario: str, overrides: dict) -> dict:
     sets = [f"controllers.polynmpc.{k}={json.dumps(v)}" for k, v in overrides.items()]
     s = experiments.load_scenario(scenario, sets, controller="polynmpc")
-    built = []
-    orig = PolyNMPC.__init__
-
-    def init(self, *a, **kw):  # records the controller's set-up time (with its warm-up solve)
-        t0 = time.perf_counter()
-        orig(self, *a, **kw)
-        built.append(time.perf_counter() - t0)
-
-    PolyNMPC.__init__ = init
-    try:
-        r = experiments.run_scenario(s)
-    finally:
-        PolyNMPC.__init__ = orig
+    r = experiments.run_scenario(s)
     inf = r.sim.infos
     step = np.array([i["step_s"] for i in inf])
     own = np.array([min(i["clarabel_s"], i["sdp_wall_s"]) for i in inf])
@@ -136,7 +123,7 @@ def _run_once(scenario: str, overrides: dict) -> dict:
            "median_resolve_step_ms": 1e3 * float(np.median(step[re])),
            "median_resolve_clarabel_ms": 1e3 * float(np.median(own[re])),
            "compile_steps": int((~re).sum()), "compile_s": float(comp.sum()),
-           "build_s": float(sum(built)), "paper": PAPER[scenario]}
+           "build_s": r.build_s, "paper": PAPER[scenario]}
     return out
 
 

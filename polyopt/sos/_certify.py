@@ -155,20 +155,17 @@ def safe_bound(relax, z: np.ndarray, f_full: np.ndarray, box) -> tuple[float, fl
     return best, min_eig, resid
 
 
-def _column_pivots(relax):
+def _column_pivots(relax) -> tuple[np.ndarray, np.ndarray]:
     """Row and value of the first largest entry (in row order) of each column of Phi
-    (row -1 for an empty column), cached on the relaxation."""
-    hit = relax.cache.get("column_pivots")
-    if hit is None:
-        phi = relax.phi.tocsc()
-        phi.sort_indices()
-        ptr, rows, vals = phi.indptr, phi.indices, phi.data
-        prow, pval = np.full(phi.shape[1], -1, dtype=np.int64), np.zeros(phi.shape[1])
-        for a in np.flatnonzero(np.diff(ptr)):
-            k = ptr[a] + int(np.argmax(np.abs(vals[ptr[a]:ptr[a + 1]])))
-            prow[a], pval[a] = rows[k], vals[k]
-        hit = relax.cache["column_pivots"] = (prow, pval)
-    return hit
+    (row -1 for an empty column)."""
+    phi = relax.phi.tocsc()
+    phi.sort_indices()
+    ptr, rows, vals = phi.indptr, phi.indices, phi.data
+    prow, pval = np.full(phi.shape[1], -1, dtype=np.int64), np.zeros(phi.shape[1])
+    for a in np.flatnonzero(np.diff(ptr)):
+        k = ptr[a] + int(np.argmax(np.abs(vals[ptr[a]:ptr[a + 1]])))
+        prow[a], pval[a] = rows[k], vals[k]
+    return prow, pval
 
 
 def global_safe_bound(relax, z: np.ndarray, f_full: np.ndarray, clipped=None) -> float:
@@ -286,7 +283,8 @@ def _single_block(relax):
 
 def _pivot_columns(relax):
     """``(cols, rows, values, missing)``: the non-constant columns of Phi that have a
-    pivot, their pivot rows and values, and those without one; cached."""
+    pivot (:func:`_column_pivots`), their pivot rows and values, and those without one;
+    cached on the relaxation."""
     hit = relax.cache.get("pivot_columns")
     if hit is None:
         prow, pval = _column_pivots(relax)

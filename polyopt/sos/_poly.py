@@ -377,14 +377,15 @@ class DerivativeTable:
             flat, K, fac, size, powers, var = self._dense
             W = np.bincount(flat, c[K] * fac, minlength=size).reshape(1 + n + n * n, -1)
 
+            def values(x):  # the table's monomials at one point
+                return (np.asarray(x, dtype=float).reshape(n, 1) ** powers)[var, table].prod(axis=1)
+
             def dense_jet(x):
-                x = np.asarray(x, dtype=float).reshape(n)
-                out = W @ (x[:, None] ** powers)[var, table].prod(axis=1)
+                out = W @ values(x)
                 return float(out[0]), out[1:1 + n], out[1 + n:].reshape(n, n)
 
             def dense_value(x):
-                x = np.asarray(x, dtype=float).reshape(n)
-                return float(W[0] @ (x[:, None] ** powers)[var, table].prod(axis=1))
+                return float(W[0] @ values(x))
 
             dense_jet.value = dense_value  # f alone, at one point
             return dense_jet
